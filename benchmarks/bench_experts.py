@@ -13,9 +13,10 @@ import time
 import numpy as np
 
 from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
-from torcs_lerobot.experts import judge_episode, make_expert
+from torcs_lerobot.evaluation import judge_episode
+from torcs_lerobot.evaluation.traffic import TrafficTracker
+from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.rollout import drive_episode
-from torcs_lerobot.experts.traffic import TrafficTracker
 from torcs_lerobot.tasks import EVAL_SEEDS, TASKS, make_scenario, task_spec
 
 TARGETS = {"train_successes_per_setting": 10}

@@ -3,7 +3,8 @@
 import pytest
 
 from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
-from torcs_lerobot.experts import behaviour_of, judge_episode, make_expert
+from torcs_lerobot.evaluation import behaviour_of, judge_episode
+from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.control import pure_pursuit
 from torcs_lerobot.experts.rollout import drive_episode
 from torcs_lerobot.sim import CarControl

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
-from torcs_lerobot.experts import behaviour_of, judge_episode, make_expert
+from torcs_lerobot.evaluation import behaviour_of, judge_episode
+from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.rollout import drive_episode
 from torcs_lerobot.tasks import SUBTASKS, TASKS, make_scenario, task_label, task_spec
 

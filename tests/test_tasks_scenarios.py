@@ -8,18 +8,14 @@ from torcs_lerobot.tasks import (
     SUBTASKS,
     TASKS,
     TRAIN_SEEDS,
-    find_corners,
     label_text,
     make_scenario,
-    next_corner,
     one_hot,
-    scenario_subtasks,
     task_label,
     task_labels,
     task_spec,
-    task_subtasks,
 )
-from torcs_lerobot.tracks import load_track
+from torcs_lerobot.tracks import find_corners, load_track, next_corner
 
 CAR_LENGTH = 4.8
 
@@ -40,7 +36,8 @@ def test_scenario_is_valid_on_its_track(task):
             assert CAR_LENGTH * 2 < gap < 40.0, "the slower car starts just ahead of the ego"
             assert opponent.target_speed < scenario.ego.speed - 5.0
             assert abs(opponent.lateral - scenario.ego.lateral) < 1.0, "the ego starts right behind it"
-        assert scenario_subtasks(scenario) == task_subtasks(task, scenario) or task == "lap"
+        assert all(subtask in SUBTASKS for subtask in scenario.subtasks)
+        assert len(scenario.subtasks) == {"mixed": 2, "lap": 0}.get(task, 1)
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -68,7 +65,7 @@ def test_turn_scenarios_start_before_left_and_right_corners():
 
 
 def test_mixed_sequences_a_pass_then_a_turn_with_every_side_combination():
-    sequences = {scenario_subtasks(make_scenario("mixed", seed)) for seed in range(4)}
+    sequences = {make_scenario("mixed", seed).subtasks for seed in range(4)}
     assert len(sequences) == 4
     for first, second in sequences:
         assert first.startswith("pass") and second.startswith("turn")

@@ -15,7 +15,8 @@ import numpy as np
 from tqdm import tqdm
 
 from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
-from torcs_lerobot.experts import drive_episode, judge_episode, make_expert
+from torcs_lerobot.evaluation import judge_episode
+from torcs_lerobot.experts import drive_episode, make_expert
 from torcs_lerobot.render import CameraRenderer, plot_trajectories, write_mp4
 from torcs_lerobot.tasks import TASKS, make_scenario, task_spec
 

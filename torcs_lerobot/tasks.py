@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from torcs_lerobot.sim import CarSpawn, OpponentPlan, Scenario
-from torcs_lerobot.tracks import TrackGeometry, load_track
+from torcs_lerobot.tracks import Corner, TrackGeometry, find_corners, load_track, longest_straight, straight_before
 
 TASKS = ("pass_left", "pass_right", "turn_inside", "turn_outside", "mixed", "lap")
 
@@ -67,21 +67,8 @@ TASK_SPECS = {
 }
 
 
-@dataclass(frozen=True)
-class Corner:
-    """A run of same-direction curvature: [start, end) along the track (end may exceed the length)."""
-
-    start: float
-    end: float
-    direction: int  # +1 left-hand corner, -1 right-hand
-    min_radius: float
-
-    @property
-    def length(self) -> float:
-        return self.end - self.start
-
-
 def check_task(task: str) -> str:
+    """`task` itself if it is one of TASKS, else a ValueError listing them (the one task check)."""
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
     return task
@@ -123,75 +110,15 @@ def one_hot(label: int, n: int = 2) -> np.ndarray:
     return np.eye(n, dtype=np.float32)[label]
 
 
-def find_corners(track: TrackGeometry, min_curvature: float = 1 / 400,
-                 min_angle: float = np.radians(25)) -> list[Corner]:
-    """Corners of a track: runs of |curvature| > `min_curvature` turning more than `min_angle`.
-
-    Runs of one direction separated by less than 10 m of straighter track are merged.
-    """
-    kappa = np.asarray(track.curvature, dtype=np.float64)
-    n = len(kappa)
-    direction = np.where(kappa > min_curvature, 1, np.where(kappa < -min_curvature, -1, 0))
-    if not direction.any():
-        return []
-    # Rotate so the loop starts on a straighter sample and no run wraps around the array end.
-    first = int(np.flatnonzero(direction == 0)[0]) if (direction == 0).any() else 0
-    order = (np.arange(n) + first) % n
-    runs: list[list[int]] = []  # [start index, end index (exclusive), direction] in rotated indices
-    for i, d in enumerate(direction[order]):
-        if d == 0:
-            continue
-        if runs and runs[-1][2] == d and (i - runs[-1][1]) * track.ds < 10.0:
-            runs[-1][1] = i + 1
-        else:
-            runs.append([i, i + 1, int(d)])
-    corners = []
-    for start, end, d in runs:
-        idx = order[start:end]
-        if abs(kappa[idx].sum() * track.ds) < min_angle:
-            continue
-        s0 = float(first + start) * track.ds % track.length
-        corners.append(Corner(s0, s0 + (end - start) * track.ds, d, float(1.0 / np.abs(kappa[idx]).max())))
-    return sorted(corners, key=lambda c: c.start)
-
-
-def next_corner(track: TrackGeometry, s: float) -> Corner:
-    """The first corner starting ahead of distance `s`, placed in the same (unwrapped) lap as `s`."""
-    corners = find_corners(track)
-    if not corners:
-        raise ValueError(f"track {track.name!r} has no corner")
-    ahead = min(corners, key=lambda c: (c.start - s) % track.length)
-    start = s + (ahead.start - s) % track.length
-    return Corner(start, start + ahead.length, ahead.direction, ahead.min_radius)
-
-
-def straight_before(track: TrackGeometry, corner: Corner) -> float:
-    """Length of track between the previous corner's end and `corner`'s start."""
-    corners = find_corners(track)
-    start = corner.start % track.length
-    ends = [(start - c.end) % track.length for c in corners if c.start != start]
-    return min(ends) if ends else track.length - corner.length
-
-
 def corner_lane(corner: Corner, inside: bool) -> float:
     """Lateral centre of the inside or outside lane of a corner (+ = left)."""
     return corner.direction * LANE_OFFSET * (1 if inside else -1)
 
 
-def scenario_subtasks(scenario: Scenario) -> tuple[str, ...]:
-    """The sub-task sequence a scenario from `make_scenario` asks for (stored in `scenario.name`)."""
-    parts = scenario.name.split(":")
-    if len(parts) != 3 or parts[0] not in TASKS:
-        raise ValueError(
-            f"scenario name {scenario.name!r} is not from make_scenario (expected '<task>:<sub+tasks>:seed=<n>')"
-        )
-    return tuple(p for p in parts[1].split("+") if p)
-
-
 def task_subtasks(task: str, scenario: Scenario) -> tuple[str, ...]:
     """What `task` asks for on `scenario`: the task itself, mixed's sequence, or nothing (lap)."""
     if check_task(task) == "mixed":
-        return scenario_subtasks(scenario)
+        return scenario.subtasks
     return () if task == "lap" else (task,)
 
 
@@ -213,7 +140,7 @@ def make_scenario(task: str, seed: int) -> Scenario:
     ego = CarSpawn(s=float(rng.uniform(0.0, 20.0)), lateral=float(rng.uniform(-0.5, 0.5)), speed=0.0)
     # TORCS's own lap-time limit (84.5 s + length / 10), so that slow test drivers finish a lap too.
     max_time = 84.5 + track.length / 10
-    return Scenario(track=track.name, ego=ego, opponents=[], max_time=max_time, name=f"lap::seed={seed}")
+    return Scenario(track=track.name, ego=ego, opponents=[], max_time=max_time, name=f"lap:seed={seed}")
 
 
 def _slow_car_ahead(ego_s: float, rng: np.random.Generator, track: TrackGeometry) -> tuple[CarSpawn, OpponentPlan]:
@@ -227,22 +154,13 @@ def _slow_car_ahead(ego_s: float, rng: np.random.Generator, track: TrackGeometry
     return ego, OpponentPlan(spawn=spawn, target_speed=opponent_speed, lateral=opponent_lateral)
 
 
-def _longest_straight(track: TrackGeometry) -> tuple[float, float]:
-    """(start, length) of the longest stretch between corners."""
-    corners = find_corners(track)
-    if not corners:
-        return 0.0, track.length
-    gaps = [((c.end, (n.start - c.end) % track.length)) for c, n in zip(corners, corners[1:] + corners[:1])]
-    return max(gaps, key=lambda g: g[1])
-
-
 def _pass_scenario(task: str, seed: int, track: TrackGeometry, rng: np.random.Generator) -> Scenario:
-    start, length = _longest_straight(track)
+    start, length = longest_straight(track)
     needed = 200.0  # m the ego covers in 6 s plus margins
     if length < needed:
         raise ValueError(f"track {track.name!r}: longest straight is {length:.0f} m, a pass needs {needed:.0f} m")
     ego, opponent = _slow_car_ahead(start + 10.0 + float(rng.uniform(0.0, min(length - needed, 300.0))), rng, track)
-    return Scenario(track=track.name, ego=ego, opponents=[opponent], name=f"{task}:{task}:seed={seed}")
+    return Scenario(track=track.name, ego=ego, opponents=[opponent], subtasks=(task,), name=f"{task}:seed={seed}")
 
 
 def _turn_scenario(task: str, seed: int, track: TrackGeometry, rng: np.random.Generator) -> Scenario:
@@ -254,15 +172,16 @@ def _turn_scenario(task: str, seed: int, track: TrackGeometry, rng: np.random.Ge
     corner = same_way[(seed // 2) % len(same_way)]
     ego = CarSpawn(s=(corner.start - float(rng.uniform(25.0, 35.0))) % track.length,
                    lateral=float(rng.uniform(-1.0, 1.0)), speed=float(rng.uniform(12.0, 15.0)))
-    return Scenario(track=track.name, ego=ego, opponents=[], name=f"{task}:{task}:seed={seed}")
+    return Scenario(track=track.name, ego=ego, opponents=[], subtasks=(task,), name=f"{task}:seed={seed}")
 
 
 def _mixed_scenario(seed: int, track: TrackGeometry, rng: np.random.Generator) -> Scenario:
     """Pass on the longest straight, then take the corner that ends it; sides vary with the seed."""
-    start, length = _longest_straight(track)
+    start, length = longest_straight(track)
     needed = 190.0  # pass (about 110 m) and the approach to the corner
     if length < needed:
         raise ValueError(f"track {track.name!r}: longest straight is {length:.0f} m, mixed needs {needed:.0f} m")
     subtasks = (SUBTASKS[seed % 2], SUBTASKS[2 + (seed // 2) % 2])
     ego, opponent = _slow_car_ahead(start + length - needed - float(rng.uniform(0.0, 20.0)), rng, track)
-    return Scenario(track=track.name, ego=ego, opponents=[opponent], name=f"mixed:{'+'.join(subtasks)}:seed={seed}")
+    return Scenario(track=track.name, ego=ego, opponents=[opponent], subtasks=subtasks,
+                    name=f"mixed:seed={seed}")

@@ -15,10 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from torcs_lerobot.envs.torcs_env import CONTROL_HZ
+from torcs_lerobot.driving import CONTROL_HZ, VALID_FPS
 from torcs_recording.schema import Frame
 
-VALID_FPS = tuple(fps for fps in range(1, CONTROL_HZ + 1) if CONTROL_HZ % fps == 0)
 MAX_FAILURES_IN_A_ROW = 10
 
 
@@ -90,7 +89,7 @@ class EpisodeRecorder:
 
     def record(self, store, seed: int, on_frame: Callable[[], None] = lambda: None) -> EpisodeResult:
         """Record one episode into `store`; saved if the expert succeeded, else discarded."""
-        from torcs_lerobot.experts import judge_episode
+        from torcs_lerobot.evaluation import judge_episode
         from torcs_lerobot.tasks import label_text
 
         observation = self.begin(seed)
@@ -123,12 +122,12 @@ class EpisodeRecorder:
 
     def episode_metadata(self, scenario, seed: int) -> dict:
         """What the sidecar keeps per episode (it survives LeRobot's dataset tools)."""
-        from torcs_lerobot.tasks import scenario_subtasks, subtask_id, task_label
+        from torcs_lerobot.tasks import subtask_id, task_label
 
         metadata = {"task": self.task, "seed": seed, "track": scenario.track, "backend": self.backend,
                     "expert": self.expert, "frames": self.frames, "scenario": scenario.name}
         if self.task == "mixed":
-            subtasks = list(scenario_subtasks(scenario))
+            subtasks = list(scenario.subtasks)
             metadata.update(label=[subtask_id(name) for name in subtasks], subtasks=subtasks)
         else:
             metadata["label"] = task_label(self.task)

@@ -17,11 +17,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from torcs_lerobot.envs.backends import DrivingView, make_backend, merge_events
-from torcs_lerobot.envs.backends.base import CAR1_TRB1_DIMS
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, CONTROL_HZ, DrivingView, merge_events
+from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.render import CameraRenderer
 from torcs_lerobot.sim import SCR_VECTOR_NAMES, CarControl, Scenario
-from torcs_lerobot.tasks import TASKS, make_scenario, task_spec
+from torcs_lerobot.tasks import check_task, make_scenario, task_spec
 from torcs_lerobot.tracks import TrackGeometry, load_track
 
 AUX_NAMES = [
@@ -31,7 +31,6 @@ AUX_NAMES = [
     "damage",
 ]  # fmt: skip
 ACTION_NAMES = ["steer", "accel", "brake"]
-CONTROL_HZ = 50
 FAILURE_REWARD = -200.0
 # Stalling: below this speed (km/h) for STALL_TIME seconds, once GRACE_TIME has passed since reset.
 STALL_SPEED_KMH = 2.0
@@ -54,8 +53,7 @@ class TorcsEnv(gym.Env):
         render_mode: str | None = "rgb_array",
         backend_kwargs: dict[str, Any] | None = None,
     ) -> None:
-        if task not in TASKS:
-            raise ValueError(f"unknown task {task!r}: choose one of {', '.join(TASKS)}")
+        check_task(task)
         height, width = image_size
         if height < 8 or width < 8:
             raise ValueError(f"image_size {image_size} is too small: give at least (8, 8), e.g. (110, 200)")

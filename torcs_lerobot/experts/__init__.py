@@ -3,7 +3,6 @@
 - `make_expert("scripted", task)`: privileged scripted driver (smooth lane changes, pure pursuit,
   gentle speed control), used to record the demonstration datasets;
 - `make_expert("keyboard" | "gamepad", task)`: a human driving in a pygame window;
-- `judge_episode(task, scenario, views)` and `behaviour_of(task, views)`;
 - `drive_episode(expert, backend, scenario, frames, fps)`: one episode at a frame rate.
 Every expert follows the `Expert` protocol and sees only `DrivingView`s.
 """
@@ -12,8 +11,7 @@ from __future__ import annotations
 
 from typing import Any, Protocol
 
-from torcs_lerobot.envs.backends import DrivingView
-from torcs_lerobot.experts.judge import EpisodeOutcome, behaviour_of, judge_episode
+from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.experts.rollout import Rollout, drive_episode
 from torcs_lerobot.sim import CarControl, Scenario
 
@@ -48,7 +46,4 @@ def make_expert(kind: str, task: str, **kwargs: Any) -> Expert:
     raise ValueError(f"unknown expert kind {kind!r}: choose one of {', '.join(EXPERT_KINDS)}")
 
 
-__all__ = [
-    "EXPERT_KINDS", "EpisodeOutcome", "Expert", "Rollout", "behaviour_of", "drive_episode", "judge_episode",
-    "make_expert",
-]
+__all__ = ["EXPERT_KINDS", "Expert", "Rollout", "drive_episode", "make_expert"]

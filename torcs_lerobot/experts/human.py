@@ -19,10 +19,10 @@ import numpy as np
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
-from torcs_lerobot.envs.backends import DrivingView  # noqa: E402
+from torcs_lerobot.driving import DrivingView  # noqa: E402
+from torcs_lerobot.evaluation.progress import SubtaskProgress, frame_label  # noqa: E402
+from torcs_lerobot.evaluation.traffic import KMH, TrafficTracker  # noqa: E402
 from torcs_lerobot.experts.control import rate_limit  # noqa: E402
-from torcs_lerobot.experts.progress import SubtaskProgress, frame_label  # noqa: E402
-from torcs_lerobot.experts.traffic import KMH, TrafficTracker  # noqa: E402
 from torcs_lerobot.render import CameraRenderer  # noqa: E402
 from torcs_lerobot.sim import CarControl, Scenario  # noqa: E402
 from torcs_lerobot.tasks import check_task, label_text, task_subtasks  # noqa: E402

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from torcs_lerobot.envs.backends import Backend, DrivingView, merge_events
+from torcs_lerobot.driving import DrivingView, control_steps_per_frame, merge_events
+from torcs_lerobot.envs.backends import Backend
 from torcs_lerobot.sim import CarControl, Scenario
-
-CONTROL_HZ = 50
 
 
 @dataclass
@@ -26,9 +25,7 @@ def drive_episode(expert, backend: Backend, scenario: Scenario, frames: int, fps
     Each command is held for the control steps of one frame (5 at 10 fps); the view recorded for a
     frame carries the events of all of them.
     """
-    steps_per_frame = round(CONTROL_HZ / fps)
-    if steps_per_frame < 1 or abs(steps_per_frame * fps - CONTROL_HZ) > 1e-6:
-        raise ValueError(f"fps={fps} must divide the {CONTROL_HZ} Hz control rate (e.g. 10, 25, 50)")
+    steps_per_frame = control_steps_per_frame(fps)
     view = backend.reset(scenario, seed)
     expert.reset(scenario, view)
     rollout = Rollout(views=[view], labels=[expert.label(view)])

@@ -16,7 +16,9 @@ import math
 
 import numpy as np
 
-from torcs_lerobot.envs.backends import DrivingView
+from torcs_lerobot.driving import DrivingView
+from torcs_lerobot.evaluation.progress import PASSED_CAR, SubtaskProgress, frame_label, pass_clearance
+from torcs_lerobot.evaluation.traffic import Traffic, TrafficTracker
 from torcs_lerobot.experts.control import (
     G,
     LateralPath,
@@ -25,8 +27,6 @@ from torcs_lerobot.experts.control import (
     pure_pursuit,
     rate_limit,
 )
-from torcs_lerobot.experts.progress import PASSED_CAR, SubtaskProgress, frame_label, pass_clearance
-from torcs_lerobot.experts.traffic import Traffic, TrafficTracker
 from torcs_lerobot.sim import CarControl, Scenario
 from torcs_lerobot.tasks import PASS_OFFSET, check_task, corner_lane, task_subtasks
 

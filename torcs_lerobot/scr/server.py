@@ -257,11 +257,9 @@ class ScrServer:
 def build_server(task: str, *, track: str | None, seed: int, host: str, port: int, timeout_us: int,
                  max_steps: int | None) -> ScrServer:
     """A server for one task's scenario (optionally on another track); ValueError on unknown names."""
-    from torcs_lerobot.tasks import TASKS, make_scenario
+    from torcs_lerobot.tasks import make_scenario
     from torcs_lerobot.tracks import load_track
 
-    if task not in TASKS:
-        raise ValueError(f"unknown task {task!r}: choose one of {', '.join(TASKS)}")
     scenario = make_scenario(task, seed)
     if track is not None:
         scenario = dataclasses.replace(scenario, track=track)

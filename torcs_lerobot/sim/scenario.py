@@ -42,4 +42,5 @@ class Scenario:
     max_time: float = 120.0         # s, for the env's time limit
     fuel: float = 94.0              # l in every car at the start
     damage_factor: float = 1.0      # scales all damage (0 = TORCS's "damage factor 0")
-    name: str = ""
+    subtasks: tuple[str, ...] = ()  # what the ego is asked to do, in order (torcs_lerobot.tasks.SUBTASKS)
+    name: str = ""                  # for people and logs, e.g. "pass_left:seed=3"

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from torcs_lerobot.envs.backends.base import Backend, DrivingView, merge_events, no_events
+from torcs_lerobot.envs.backends.base import Backend
 
 BACKENDS = ("embedded", "scr", "torcs")
 
@@ -26,4 +26,4 @@ def make_backend(name: str, **kwargs: Any) -> Backend:
     raise ValueError(f"unknown backend {name!r}: choose one of {', '.join(BACKENDS)}")
 
 
-__all__ = ["BACKENDS", "Backend", "DrivingView", "make_backend", "merge_events", "no_events"]
+__all__ = ["BACKENDS", "Backend", "make_backend"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from torcs_lerobot.envs.backends.base import DrivingView, no_events
+from torcs_lerobot.driving import DrivingView, no_events
 from torcs_lerobot.sim import CarControl, Scenario, Simulator, StepEvents
 from torcs_lerobot.tracks import TrackGeometry, load_track
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from torcs_lerobot.envs.backends.base import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, SCR_VECTOR_SIZE, DrivingView
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, SCR_VECTOR_SIZE, DrivingView
 from torcs_lerobot.scr import ScrClient
 from torcs_lerobot.sim import CarControl, Scenario, StepEvents
 from torcs_lerobot.sim.sensors import SNAKEOIL_ANGLES

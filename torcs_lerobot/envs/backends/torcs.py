@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from torcs_lerobot.envs.backends.base import DrivingView
+from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.envs.backends.scr import ScrBackend
 from torcs_lerobot.scr.client import ScrError, ScrShutdown
 from torcs_lerobot.sim import CarControl, Scenario

@@ -12,11 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torcs_lerobot.envs.backends import DrivingView
-from torcs_lerobot.experts.progress import PASSED_CAR, SubtaskProgress
-from torcs_lerobot.experts.traffic import Traffic, TrafficTracker
+from torcs_lerobot.driving import DrivingView
+from torcs_lerobot.evaluation.progress import PASSED_CAR, SubtaskProgress
+from torcs_lerobot.evaluation.traffic import Traffic, TrafficTracker
 from torcs_lerobot.sim import Scenario
-from torcs_lerobot.tasks import check_task, corner_lane, next_corner, task_subtasks
+from torcs_lerobot.tasks import check_task, corner_lane, task_subtasks
+from torcs_lerobot.tracks import next_corner
 
 MIN_CORNER_TIME = 1.5  # s the ego must spend in the corner (or leave it) for a turn to count
 MIN_LAP_SPEED = 3.0  # m/s average progress for free driving to count

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torcs_lerobot.envs.backends import DrivingView
+from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.tracks import TrackGeometry
 
 KMH = 1 / 3.6

@@ -1,7 +1,7 @@
 """Which sub-task of a scenario is being driven, frame by frame.
 
 The scripted expert, the human driver and `judge_episode` all advance through a scenario's
-sub-tasks (`torcs_lerobot.tasks.scenario_subtasks`) with the same rules, so the per-frame labels a
+sub-tasks (`Scenario.subtasks`) with the same rules, so the per-frame labels a
 dataset stores and the judge's verdict agree:
 - a pass is complete once the ego is ahead of the slower car (car 1) by a car length plus
   `PASS_MARGIN` and back on its line (`SETTLE_TOLERANCE`);
@@ -11,9 +11,9 @@ dataset stores and the judge's verdict agree:
 
 from __future__ import annotations
 
-from torcs_lerobot.experts.traffic import Traffic
-from torcs_lerobot.tasks import Corner, next_corner, subtask_id, task_label
-from torcs_lerobot.tracks import TrackGeometry
+from torcs_lerobot.evaluation.traffic import Traffic
+from torcs_lerobot.tasks import subtask_id, task_label
+from torcs_lerobot.tracks import Corner, TrackGeometry, next_corner
 
 PASS_MARGIN = 1.0  # m between the ego's tail and the passed car's nose when the pass counts
 SETTLE_TOLERANCE = 1.0  # m, |ego lateral - passed car's lateral| to count as back in its lane
