@@ -1,0 +1,127 @@
+"""The shared pieces of the online loop: GAE, the TRPO step, PPO's loss, the reward, the path buffer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from torcs_lerobot.training.buffer import Path, PathBuffer, stack_paths
+from torcs_lerobot.training.gae import compute_gae, discounted_sum
+from torcs_lerobot.training.ppo import ppo_loss
+from torcs_lerobot.training.reward import RewardConfig, adversarial_reward, log_posterior
+from torcs_lerobot.training.trpo import TrpoConfig, conjugate_gradient, trpo_step
+
+
+def test_gae_matches_a_hand_computed_path():
+    rewards = torch.tensor([1.0, 2.0, 3.0])
+    values = torch.tensor([0.5, 1.0, 1.5])
+    # gamma = lam = 0.5: deltas 1.0, 1.75, 2.5; A2 = 2.5, A1 = 1.75 + 0.25 * 2.5, A0 = 1.0 + 0.25 * A1
+    advantages, returns = compute_gae(rewards, values, last_value=2.0, gamma=0.5, lam=0.5)
+    assert advantages.tolist() == pytest.approx([1.59375, 2.375, 2.5])
+    assert returns.tolist() == pytest.approx([2.09375, 3.375, 4.0])
+    # a terminated path bootstraps with 0: delta2 = 1.5
+    advantages, _ = compute_gae(rewards, values, last_value=0.0, gamma=0.5, lam=0.5)
+    assert advantages.tolist() == pytest.approx([1.53125, 2.125, 1.5])
+    assert discounted_sum(rewards, 0.5) == pytest.approx(1 + 1 + 0.75)
+    with pytest.raises(ValueError, match="1-d"):
+        compute_gae(rewards, values[:2], 0.0, 0.9, 0.9)
+
+
+def test_conjugate_gradient_solves_a_spd_system():
+    a = torch.tensor([[4.0, 1.0], [1.0, 3.0]])
+    b = torch.tensor([1.0, 2.0])
+    x = conjugate_gradient(lambda v: a @ v, b, iters=10)
+    assert torch.allclose(a @ x, b, atol=1e-5)
+
+
+def _gaussian_problem(seed: int = 0):
+    """A 2-d Gaussian policy, fixed actions and advantages that pull the mean far away."""
+    torch.manual_seed(seed)
+    mean = torch.nn.Parameter(torch.zeros(2))
+    log_std = torch.nn.Parameter(torch.zeros(2))
+    actions = torch.randn(256, 2)
+    advantages = actions[:, 0] * 10.0  # favour large first coordinates
+    old = torch.distributions.Normal(mean.detach().clone(), log_std.detach().exp().clone())
+    old_log_prob = old.log_prob(actions).sum(-1)
+
+    def current():
+        return torch.distributions.Normal(mean, log_std.exp())
+
+    def surrogate():
+        return (torch.exp(current().log_prob(actions).sum(-1) - old_log_prob) * advantages).mean()
+
+    def kl():
+        return torch.distributions.kl_divergence(old, current()).sum(-1).mean()
+
+    return [mean, log_std], surrogate, kl
+
+
+@pytest.mark.parametrize("max_kl", [0.001, 0.01, 0.1])
+def test_trpo_step_improves_within_max_kl(max_kl):
+    params, surrogate, kl = _gaussian_problem()
+    before = float(surrogate().detach())
+    stats = trpo_step(params, surrogate, kl, TrpoConfig(max_kl=max_kl))
+    assert stats.accepted
+    assert float(kl()) <= max_kl
+    assert float(kl()) > 0.2 * max_kl  # the step uses the trust region, it is not a timid one
+    assert float(surrogate()) > before
+    assert params[0][0] > 0  # moved towards the favoured side
+
+
+def test_trpo_step_rejects_and_restores_when_nothing_improves():
+    params, surrogate, kl = _gaussian_problem()
+    start = [p.detach().clone() for p in params]
+    # Its gradient at the start points up, but every step the line search tries makes it worse.
+    def bowl():
+        return params[0].sum() - 1e9 * (params[0] ** 2).sum()
+
+    stats = trpo_step(params, bowl, kl, TrpoConfig())
+    assert not stats.accepted
+    assert all(torch.equal(p, s) for p, s in zip(params, start))
+
+
+def test_ppo_loss_clips_the_ratio():
+    old = torch.zeros(2)
+    advantages = torch.tensor([1.0, -1.0])
+    # ratio e^1 ~ 2.7 for both: the positive advantage is clipped at 1.2, the negative one is not
+    loss = ppo_loss(torch.ones(2), old, advantages, clip=0.2)
+    assert float(loss) == pytest.approx(-(1.2 * 1.0 + np.e * -1.0) / 2)
+
+
+def test_reward_terms_are_what_the_config_says():
+    critic = torch.tensor([1.0, -2.0, 0.5])
+    logits = torch.tensor([[0.0, 0.0], [2.0, 0.0], [0.0, 3.0]])
+    latent = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    log_q = log_posterior(logits, latent)
+    assert log_q.tolist() == pytest.approx(
+        [np.log(0.5), 2.0 - np.log(np.exp(2.0) + 1.0), 3.0 - np.log(np.exp(3.0) + 1.0)], abs=1e-6
+    )
+    failed = torch.tensor([False, False, True])
+    config = RewardConfig(survival_bonus=2.0, critic_weight=0.1, posterior_weight=0.5, failure_penalty=-200.0)
+    terms = adversarial_reward(critic, log_q, failed, config)
+    expected = 2.0 + 0.1 * critic + 0.5 * log_q + torch.tensor([0.0, 0.0, -200.0])
+    assert torch.allclose(terms.total, expected)
+    assert terms.penalty.tolist() == [0.0, 0.0, -200.0]
+    # GAIL: no information term at all
+    gail = adversarial_reward(critic, None, failed, RewardConfig(survival_bonus=1.2, critic_weight=0.2))
+    assert torch.allclose(gail.total, 1.2 + 0.2 * critic + torch.tensor([0.0, 0.0, -200.0]))
+
+
+def _path(length: int, seed: int, terminated: bool) -> Path:
+    observations = {"observation.state": np.full((length, 10), seed, dtype=np.float32)}
+    return Path(observations, np.zeros((length, 3), np.float32), None, np.ones(length), terminated,
+                {"observation.state": np.zeros(10, np.float32)}, seed)
+
+
+def test_path_buffer_keeps_the_most_recent_paths():
+    buffer = PathBuffer(capacity=3)
+    buffer.add([_path(4, seed, terminated=seed == 2) for seed in range(5)])
+    assert [p.seed for p in buffer.paths] == [2, 3, 4]
+    assert buffer.paths[0].failed.tolist() == [False, False, False, True]
+    sampled = buffer.sample_paths(2, np.random.default_rng(0))
+    assert len({p.seed for p in sampled}) == 2
+    observations, actions, latents = stack_paths(sampled)
+    assert observations["observation.state"].shape == (8, 10) and actions.shape == (8, 3) and latents is None
+    with pytest.raises(ValueError, match="capacity"):
+        PathBuffer(0)

@@ -1,0 +1,83 @@
+"""Paths (one episode of a policy) and the replay buffer of recent paths the critic learns from.
+
+Observations are stored under the policy's keys as the datasets hold them ("observation.image"
+(T, 3, H, W) uint8, "observation.state", "observation.sensors"), so that expert and policy batches
+go through the same conversion (`to_policy_batch`) and the same preprocessor.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+IMAGE_KEY = "observation.image"
+
+
+@dataclass
+class Path:
+    observations: dict[str, np.ndarray]  # (T, ...) per key
+    actions: np.ndarray  # (T, 3) as sampled from the policy
+    latents: np.ndarray | None  # (T, K) one-hot code per step, None without a code (GAIL)
+    env_rewards: np.ndarray  # (T,) the env's reward (metres raced, -200 on failure)
+    terminated: bool  # ended by a failure; otherwise cut by the frame limit
+    final_observation: dict[str, np.ndarray]  # s_T, to bootstrap the value of a cut path
+    seed: int
+    code: int = -1  # the episode's code (-1: none, or chosen per step by an encoder)
+    behaviour: int = -1  # what the judge says the episode showed (info["behaviour"])
+    failures: list[str] = field(default_factory=list)
+    dist_raced: float = 0.0
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """(T,) True on the step that ended the episode with a failure."""
+        mask = np.zeros(len(self), dtype=bool)
+        mask[-1] = self.terminated
+        return mask
+
+
+def to_policy_batch(observations: dict[str, np.ndarray | torch.Tensor], device: torch.device | str) -> dict:
+    """Stored observations -> float tensors on `device` (images scaled to [0, 1] as LeRobot loads them)."""
+    batch = {}
+    for key, value in observations.items():
+        tensor = torch.as_tensor(value).to(device)
+        batch[key] = tensor.float() / 255.0 if key == IMAGE_KEY else tensor.float()
+    return batch
+
+
+def take(observations: dict[str, np.ndarray], index: np.ndarray) -> dict[str, np.ndarray]:
+    """The rows `index` of every observation array."""
+    return {key: value[index] for key, value in observations.items()}
+
+
+def stack_paths(paths: list[Path]) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray | None]:
+    """Concatenate the steps of `paths`: (observations, actions, latents)."""
+    observations = {key: np.concatenate([p.observations[key] for p in paths]) for key in paths[0].observations}
+    actions = np.concatenate([p.actions for p in paths])
+    latents = None if paths[0].latents is None else np.concatenate([p.latents for p in paths])
+    return observations, actions, latents
+
+
+class PathBuffer:
+    """The `capacity` most recent paths (InfoGAIL keeps 75 and samples 50 per critic phase)."""
+
+    def __init__(self, capacity: int) -> None:
+        if capacity < 1:
+            raise ValueError(f"replay buffer capacity must be >= 1, got {capacity}")
+        self.paths: deque[Path] = deque(maxlen=capacity)
+
+    def __len__(self) -> int:
+        return len(self.paths)
+
+    def add(self, paths: list[Path]) -> None:
+        self.paths.extend(paths)
+
+    def sample_paths(self, n: int, rng: np.random.Generator) -> list[Path]:
+        """`n` distinct paths (all of them when the buffer holds fewer)."""
+        chosen = rng.choice(len(self.paths), size=min(n, len(self.paths)), replace=False)
+        return [self.paths[i] for i in chosen]

@@ -1,0 +1,86 @@
+"""Expert demonstrations from one or more LeRobot datasets, held in memory for batch sampling.
+
+The datasets are small (the brief's 10 trajectories of 60 frames per setting), so every frame is
+decoded once and kept as uint8; critic and posterior phases then sample batches without touching
+the video decoder. `latent_label` is kept apart (`labels`) and never enters a policy batch: it is
+only read by evaluation (posterior accuracy).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from torcs_lerobot.training.buffer import IMAGE_KEY
+
+LABEL_KEY = "latent_label"
+OBSERVATION_KEYS = (IMAGE_KEY, "observation.state", "observation.sensors")
+
+
+@dataclass
+class ExpertData:
+    observations: dict[str, np.ndarray]  # (N, ...) per key; images (N, 3, H, W) uint8
+    actions: np.ndarray  # (N, 3)
+    labels: np.ndarray  # (N,) latent labels, evaluation only
+    episode_index: np.ndarray  # (N,) episode of each frame, numbered across the datasets
+    seeds: list[int]  # scenario seeds the datasets used
+    meta: object  # LeRobotDatasetMetadata of the first dataset (features, fps) for make_policy
+    stats: dict  # normalisation stats aggregated over the datasets
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    def sample(self, n: int, rng: np.random.Generator) -> tuple[dict[str, np.ndarray], np.ndarray]:
+        """`n` expert (observation, action) pairs drawn uniformly."""
+        index = rng.integers(0, len(self), size=n)
+        return {key: value[index] for key, value in self.observations.items()}, self.actions[index]
+
+
+def parse_roots(root: str) -> list[Path]:
+    """`--dataset.root=a,b`: one or more dataset folders, comma-separated."""
+    roots = [Path(part.strip()) for part in root.split(",") if part.strip()]
+    if not roots:
+        raise ValueError("--dataset.root is empty: give one or more recorded dataset folders, comma-separated")
+    for path in roots:
+        if not (path / "meta" / "info.json").exists():
+            raise ValueError(f"--dataset.root {path} is not a LeRobot dataset (no meta/info.json): record one with torcs-record")
+    return roots
+
+
+def load_expert_data(root: str, video_backend: str = "pyav") -> ExpertData:
+    """Decode every frame of the datasets at `root` (comma-separated folders)."""
+    from lerobot.datasets.compute_stats import aggregate_stats
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    columns: dict[str, list[np.ndarray]] = {key: [] for key in (*OBSERVATION_KEYS, "action", LABEL_KEY)}
+    episodes, seeds, stats, meta, offset = [], [], [], None, 0
+    for path in parse_roots(root):
+        dataset = LeRobotDataset(f"local/{path.name}", root=path, video_backend=video_backend)
+        meta = meta or dataset.meta
+        stats.append(dataset.meta.stats)
+        loader = torch.utils.data.DataLoader(dataset, batch_size=64, shuffle=False, num_workers=0)
+        for batch in loader:
+            for key in columns:
+                if key not in batch:
+                    continue
+                value = batch[key]
+                if key == IMAGE_KEY:
+                    value = (value * 255.0).round().to(torch.uint8)
+                columns[key].append(value.numpy())
+            episodes.append(batch["episode_index"].numpy() + offset)
+        offset += dataset.meta.total_episodes
+        seeds += _recorded_seeds(path)
+    arrays = {key: np.concatenate(parts) for key, parts in columns.items() if parts}
+    labels = arrays.pop(LABEL_KEY, np.full(len(arrays["action"]), -1)).reshape(-1)
+    actions = arrays.pop("action").astype(np.float32)
+    return ExpertData(arrays, actions, labels, np.concatenate(episodes), seeds, meta, aggregate_stats(stats))
+
+
+def _recorded_seeds(root: Path) -> list[int]:
+    """Seeds torcs-record wrote in its per-episode sidecar (none for datasets from elsewhere)."""
+    from torcs_recording.store import read_episode_sidecar
+
+    return [int(record["seed"]) for record in read_episode_sidecar(root) if "seed" in record]
