@@ -17,9 +17,15 @@ from torcs_lerobot.scr.codec import (
     format_number,
     parse_fields,
     parse_init,
+    message_text,
     read_action,
     scan_fields,
+    scan_groups,
 )
+from torcs_lerobot.scr.codec import _simple_fields as fast_path
+from torcs_lerobot.sim import Simulator
+from torcs_lerobot.tasks import make_scenario
+from torcs_lerobot.tracks import load_track
 from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl
 
 # Expected strings printed by g++ 13 (`std::cout << double`) on this machine.
@@ -81,7 +87,9 @@ finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 @given(st.dictionaries(st.from_regex(r"[A-Za-z][A-Za-z0-9_]{0,12}", fullmatch=True),
                        st.lists(finite, min_size=0, max_size=40), max_size=12))
 def test_fields_round_trip_to_six_significant_digits(fields):
-    parsed = parse_fields(encode_fields(fields))
+    message = encode_fields(fields)
+    parsed = parse_fields(message)
+    assert fields == {} or fast_path(message_text(message)) is not None  # what we send takes the fast path
     assert parsed == {name: [float(format_number(v)) for v in values] for name, values in fields.items()}
     assert list(parsed) == list(fields)
 
@@ -171,3 +179,65 @@ def test_decoders_never_raise_on_hostile_input(data):
         assert -1 <= control.gear <= 6 and all(math.isfinite(v) for v in (control.accel, control.steer, control.clutch))
     angles = parse_init(b"SCR" + data)
     assert len(angles) == 19 and all(math.isfinite(a) and abs(a) <= 180 for a in angles)
+
+
+# -- the fast path (well-formed messages) must read exactly what the general parser reads ----------
+
+# A state as the original scr_server writes it (TORCS during the countdown: negative curLapTime,
+# focus -1, racePos 1), and vtorcs-style spacing quirks the general parser tolerates.
+TORCS_STATE = (
+    b"(angle 0.00325284)(curLapTime -0.982)(damage 0)(distFromStart 2579.85)(distRaced 0)(fuel 94)(gear 0)"
+    b"(lastLapTime 0)(opponents" + b" 200" * 36 + b")(racePos 1)(rpm 942.478)(speedX -0.000236935)"
+    b"(speedY 0.0100536)(speedZ -0.0164291)(track 7.33318 7.6172 8.21574 9.27876 10.7546 12.1006 13.1584 "
+    b"14.6227 15.8718 17.4934 19.6066 22.5546 27.3316 34.6913 48.1307 86.3416 200 18.2034 8.02085)"
+    b"(trackPos -0.333363)(wheelSpinVel 0 0 0 0)(z 0.345255)(focus -1 -1 -1 -1 -1)\0"
+)
+QUIRKY = [
+    b"(speedX  3.5)(angle 0)", b"(speedX 3.5 )(angle 0)", b" (speedX 3.5)", b"(speedX 3.5)\n", b"(speedX\t3.5)",
+    b"(a 1)(a 2)", b"(a x)(a 2)", b"(a 1)()(b 2)", b"(a 1)x(b 2)", b"((a 1))", b"(a 1))((b 2)", b"(1a 2)",
+    b"(a nan)(b -inf)(c 1e400)", b"(a 1_0)", b"(a 0x1)", b"(\xe9 1)", b"(a\xa02)", b"(a 1)(b", b"a 1)", b"",
+    b"(a)", b"(inf 1)", b"(a 1)\0(b 2)",
+]
+
+
+def _same_as_general_parser(data: bytes | str) -> None:
+    general_fields, general_problems = scan_groups(message_text(data))
+    fields, problems = scan_fields(data)
+    assert repr(fields) == repr(general_fields)  # repr: nan and the sign of zero count, and the order
+    assert problems == general_problems
+    assert repr(parse_fields(data)) == repr(general_fields)
+
+
+def _server_state() -> bytes:
+    scenario = make_scenario("lap", 0)
+    simulator = Simulator(load_track(scenario.track))
+    simulator.reset(scenario)
+    fields = simulator.sensors().as_message_fields()
+    fields["poses"] = simulator.car_poses().ravel().tolist()
+    return encode_fields(fields)
+
+
+@pytest.mark.parametrize("datagram", [TORCS_STATE, *QUIRKY])
+def test_fast_path_reads_recorded_and_quirky_messages_like_the_general_parser(datagram):
+    _same_as_general_parser(datagram)
+
+
+def test_fast_path_reads_our_server_state_like_the_general_parser():
+    state = _server_state()
+    _same_as_general_parser(state)
+    assert fast_path(message_text(state)) is not None and fast_path(message_text(TORCS_STATE)) is not None
+    assert len(parse_fields(state)["track"]) == 19 and len(parse_fields(TORCS_STATE)["opponents"]) == 36
+
+
+group_names = st.sampled_from(["accel", "steer", "track", "inf", "nan", "_x", "1a", "a-b", "", "é", "a b"])
+group_tokens = st.lists(st.one_of(st.sampled_from(["1", "-0", "1e-05", "nan", "-inf", "1e400", "1_0", "0x1", "x", "",
+                                                   " ", "\t", "\xa0", "(", ")"]),
+                                  finite.map(format_number)), max_size=6)
+groups = st.tuples(group_names, group_tokens).map(lambda group: "(" + " ".join([group[0], *group[1]]) + ")")
+
+
+@given(st.one_of(st.lists(groups, max_size=8).map("".join), hostile_text,
+                 st.binary(max_size=200).map(lambda data: data.decode("latin-1"))))
+def test_fast_path_agrees_with_the_general_parser_on_any_text(text):
+    _same_as_general_parser(text)
+    _same_as_general_parser(text.encode("latin-1", "replace"))

@@ -9,6 +9,7 @@ also say what was wrong, for servers that count malformed datagrams.
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -47,7 +48,7 @@ _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 def format_number(value: float) -> str:
     """A number as C++ `std::cout << double` writes it: `%g`, 6 significant digits (`1e-05`, `-0`)."""
-    return f"{value:g}"
+    return "%g" % value
 
 
 def encode_fields(fields: Mapping[str, Sequence[float] | float]) -> bytes:
@@ -56,7 +57,7 @@ def encode_fields(fields: Mapping[str, Sequence[float] | float]) -> bytes:
     for name, values in fields.items():
         if isinstance(values, (int, float, np.number)):
             values = (values,)
-        groups.append("(" + " ".join([name, *map(format_number, values)]) + ")")
+        groups.append("(%s%s)" % (name, (" %g" * len(values)) % tuple(values)))  # one C-level format per group
     return ("".join(groups) + "\0").encode("ascii")
 
 
@@ -75,6 +76,23 @@ def scan_fields(data: bytes | str) -> tuple[dict[str, list[float]], set[str]]:
     The first occurrence of a repeated name wins, as in the original parser.
     """
     text = message_text(data)
+    fields = _simple_fields(text)
+    if fields is None:
+        return scan_groups(text)
+    finite = all(map(math.isfinite, itertools.chain.from_iterable(fields.values())))
+    return fields, set() if finite else {"non_finite"}
+
+
+def parse_fields(data: bytes | str) -> dict[str, list[float]]:
+    """`(name v1 v2 ...)` groups -> {name: values}; any order, garbage ignored."""
+    text = message_text(data)
+    fields = _simple_fields(text)
+    return fields if fields is not None else scan_groups(text)[0]
+
+
+def scan_groups(text: str) -> tuple[dict[str, list[float]], set[str]]:
+    """The general parser behind `scan_fields`: any text, group by group (the reference the fast
+    path must agree with)."""
     fields: dict[str, list[float]] = {}
     problems: set[str] = set()
     if _GROUP.sub("", text).strip():
@@ -95,9 +113,28 @@ def scan_fields(data: bytes | str) -> tuple[dict[str, list[float]], set[str]]:
     return fields, problems
 
 
-def parse_fields(data: bytes | str) -> dict[str, list[float]]:
-    """`(name v1 v2 ...)` groups -> {name: values}; any order, garbage ignored."""
-    return scan_fields(data)[0]
+def _simple_fields(text: str) -> dict[str, list[float]] | None:
+    """The fast path for what servers and clients actually send: `(name v ...)(name v ...)` with
+    nothing between or around the groups, valid names, numbers only. None for anything else, which
+    `scan_groups` then reads; for the messages taken here both give the same fields.
+
+    As many `(` and `)` as parts proves that the parts are exactly `scan_groups`'s groups."""
+    if not (text.startswith("(") and text.endswith(")")):
+        return None
+    parts = text[1:-1].split(")(")
+    if text.count("(") != len(parts) or text.count(")") != len(parts):
+        return None
+    fields: dict[str, list[float]] = {}
+    try:
+        for part in parts:
+            name, *tokens = part.split()
+            if not (name.isascii() and name.isidentifier()):  # for ASCII exactly _NAME
+                return None
+            if name not in fields:
+                fields[name] = list(map(float, tokens))
+    except ValueError:  # an empty group, or a token that is not a number
+        return None
+    return fields
 
 
 def encode_action(control: CarControl) -> bytes:
