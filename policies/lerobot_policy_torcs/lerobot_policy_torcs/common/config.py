@@ -1,0 +1,137 @@
+"""Configuration fields every torcs policy type shares, and the inputs each type declares.
+
+The type configs (`TorcsBCConfig`, `GAILConfig`, ...) subclass these dataclasses and register
+themselves with `PreTrainedConfig.register_subclass`; these bases are never registered.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+
+IMAGE_KEY = "observation.image"
+STATE_KEY = "observation.state"
+SENSORS_KEY = "observation.sensors"
+ACTION_KEY = "action"
+# Frozen-encoder features computed once per dataset (see `feature_cache.py`); a batch may carry them
+# instead of running the frozen encoder again. Derived from the image only.
+FEATURES_KEY = "observation.image_features"
+ACTION_DIM = 3  # steer, accel, brake
+ENCODERS = ("cnn", "resnet50")
+
+
+@dataclass
+class TorcsPolicyConfig(PreTrainedConfig):
+    """What every type has: the declared inputs, the normalisation, the optimiser preset."""
+
+    # Images and the 10-d auxiliary vector are standardised with the dataset's statistics
+    # (lerobot-train swaps ImageNet statistics in for images by default); actions stay in their
+    # physical ranges, which the squashed heads produce directly.
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.MEAN_STD,
+            "STATE": NormalizationMode.MEAN_STD,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+    optimizer_lr: float = 1e-4
+    optimizer_weight_decay: float = 0.0
+
+    # The keys this type reads; every other key is dropped by the preprocessor.
+    def input_keys(self) -> tuple[str, ...]:
+        return (IMAGE_KEY, STATE_KEY)
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """Keep only the declared inputs (LeRobot fills in every `observation.*` of the dataset)."""
+        missing = [key for key in self.input_keys() if key not in (self.input_features or {})]
+        if missing:
+            raise ValueError(
+                f"policy {self.type!r} needs the inputs {missing}: train on a torcs-record dataset "
+                f"(it has {sorted(self.input_features or {})})"
+            )
+        self.input_features = {key: self.input_features[key] for key in self.input_keys()}
+        if ACTION_KEY not in (self.output_features or {}):
+            raise ValueError(f"policy {self.type!r} needs an {ACTION_KEY!r} output feature of shape (3,)")
+        if tuple(self.output_features[ACTION_KEY].shape) != (ACTION_DIM,):
+            raise ValueError(f"policy {self.type!r}: action must have shape (3,) (steer, accel, brake)")
+
+
+@dataclass
+class VisualPolicyConfig(TorcsPolicyConfig):
+    """Image-based policies: the visual encoder and the latent code (Li, Song, Ermon 2017)."""
+
+    # "cnn": a small CNN trained end to end (offline default). "resnet50": ImageNet ResNet-50 cut after
+    # its last res4 block (1024 channels, stride 16: 7x13 for 110x200), frozen.
+    encoder: str = "cnn"
+    # torchvision weights name for resnet50; None builds it untrained (e.g. to load a checkpoint).
+    encoder_weights: str | None = "IMAGENET1K_V1"
+    # What to build when the ResNet-50 weights cannot be fetched: "cnn" or "resnet50" (untrained).
+    encoder_fallback: str = "cnn"
+    cnn_channels: tuple[int, ...] = (32, 64, 128, 128)
+    trunk_channels: int = 256
+    hidden_dims: tuple[int, ...] = (256, 128)
+    # Number of latent codes K (one-hot); 0 = no code.
+    latent_dim: int = 0
+    # Fixed code index for evaluation; None samples one per episode (recorded in policy.current_latent).
+    latent_code: int | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("encoder", "encoder_fallback"):
+            if getattr(self, name) not in ENCODERS:
+                raise ValueError(f"bad --policy.{name}={getattr(self, name)!r}: choose one of {', '.join(ENCODERS)}")
+        if self.latent_dim < 0:
+            raise ValueError(f"bad --policy.latent_dim={self.latent_dim}: give 0 (no code) or K >= 2")
+        if self.latent_code is not None and not 0 <= self.latent_code < self.latent_dim:
+            raise ValueError(
+                f"bad --policy.latent_code={self.latent_code}: give an index in 0..{self.latent_dim - 1} or null"
+            )
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        return tuple(self.input_features[IMAGE_KEY].shape)
+
+    @property
+    def state_dim(self) -> int:
+        return int(self.input_features[STATE_KEY].shape[0])
+
+
+@dataclass
+class AdversarialConfig(VisualPolicyConfig):
+    """GAIL-family training knobs the online loop reads (its schedule lives in the loop)."""
+
+    # Gaussian exploration around the squashed mean: log std per action dimension, learned.
+    log_std_init: float = -1.0
+    # select_action returns the mean unless this is true (then it samples and clips to the bounds).
+    stochastic_actions: bool = False
+    # WGAN critic: gradient penalty weight (Gulrajani et al. 2017); 0 uses weight clipping at +-critic_clip
+    # (Arjovsky et al. 2017), as the official InfoGAIL code does.
+    gradient_penalty: float = 0.0
+    critic_clip: float = 0.01
+    critic_lr: float = 5e-5
+    posterior_lr: float = 1e-4
+    value_lr: float = 1e-4
+    # D and Q see the image downsampled to this size (the official code feeds them 50x50).
+    critic_image_size: tuple[int, int] = (50, 50)
+    critic_channels: tuple[int, ...] = (32, 64, 128)
+    critic_hidden_dims: tuple[int, ...] = (256, 128)

@@ -1,0 +1,60 @@
+"""Pre/post processors of every torcs policy type: drop undeclared keys, batch, device, normalise.
+
+`KeepDeclaredInputsStep` is what keeps latent labels away from the policies: only the declared
+input features (and the action, the training target) survive; the per-frame task text, indices and
+any other column (`latent_label` among them) are dropped before anything reaches a model.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import torch
+from lerobot.configs import PipelineFeatureType, PolicyFeature
+from lerobot.lerobot_types import TransitionKey
+from lerobot.processor import PolicyProcessorPipeline, ProcessorStep, ProcessorStepRegistry
+from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
+
+from lerobot_policy_torcs.common.config import TorcsPolicyConfig
+
+KEEP_DECLARED_INPUTS = "torcs_keep_declared_inputs"
+
+
+@ProcessorStepRegistry.register(KEEP_DECLARED_INPUTS)
+@dataclass
+class KeepDeclaredInputsStep(ProcessorStep):
+    """Keep the observation keys in `keys`; drop every other observation key, all complementary
+    data (task text, indices, padding flags) and the info dict."""
+
+    keys: list[str] = field(default_factory=list)
+
+    def __call__(self, transition: dict) -> dict:
+        out = dict(transition)
+        observation = out.get(TransitionKey.OBSERVATION) or {}
+        out[TransitionKey.OBSERVATION] = {k: v for k, v in observation.items() if k in self.keys}
+        out[TransitionKey.COMPLEMENTARY_DATA] = {}
+        out[TransitionKey.INFO] = {}
+        return out
+
+    def get_config(self) -> dict[str, Any]:
+        return {"keys": list(self.keys)}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        observation = features.get(PipelineFeatureType.OBSERVATION, {})
+        return {**features, PipelineFeatureType.OBSERVATION: {k: v for k, v in observation.items() if k in self.keys}}
+
+
+def make_torcs_pre_post_processors(
+    config: TorcsPolicyConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
+) -> tuple[PolicyProcessorPipeline, PolicyProcessorPipeline]:
+    """rename -> keep declared inputs -> batch -> device -> normalise; unnormalise -> cpu."""
+    config.validate_features()
+    steps = make_default_policy_processor_steps(config, dataset_stats)
+    keep = KeepDeclaredInputsStep(keys=list(config.input_features))
+    return make_policy_processor_pipelines(
+        input_steps=[steps.rename_observations, keep, steps.add_batch_dim, steps.to_device, steps.normalize],
+        output_steps=[steps.unnormalize, steps.to_cpu],
+    )
