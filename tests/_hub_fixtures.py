@@ -112,7 +112,8 @@ def subprocess_env(endpoint: str | None = None, **extra: str) -> dict[str, str]:
     return env
 
 
-def run_python(code: str, endpoint: str | None = None, timeout: float = 120, **extra: str) -> subprocess.CompletedProcess:
+def run_python(code: str, endpoint: str | None = None, timeout: float = 120,
+               **extra: str) -> subprocess.CompletedProcess:
     """Run `code` in a fresh interpreter (HF_ENDPOINT is read when huggingface_hub is imported)."""
     return subprocess.run([sys.executable, "-c", code], env=subprocess_env(endpoint, **extra),
                           capture_output=True, text=True, timeout=timeout)

@@ -35,7 +35,7 @@ def test_driving_raises_distance_and_reward_and_remembers_actions():
     total = 0.0
     for step in range(250):
         observation, reward, terminated, _, info = env.step(CRUISE if step else np.array([0.1, 0.3, 0.0]))
-        assert not terminated, info["events"]
+        assert not terminated, info["failures"]
         total += reward
     assert info["dist_raced"] > 10.0
     assert total == pytest.approx(info["dist_raced"], rel=0.05)
@@ -53,7 +53,7 @@ def test_leaving_the_track_terminates_with_the_failure_reward():
             break
     assert terminated
     assert reward <= FAILURE_REWARD + 50.0
-    assert set(info["events"]) & {"off_track", "collision"}
+    assert set(info["failures"]) & {"off_track", "collision"}
 
 
 def test_same_seed_same_episode():

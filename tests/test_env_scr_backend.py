@@ -18,7 +18,8 @@ def scr_port():
 
 
 def test_env_drives_an_scr_server_and_sees_every_car(scr_port):
-    env = TorcsEnv(task="pass_left", backend="scr", image_size=(55, 100), backend_kwargs={"port": scr_port, "timeout": 30.0})
+    env = TorcsEnv(task="pass_left", backend="scr", image_size=(55, 100),
+                   backend_kwargs={"port": scr_port, "timeout": 30.0})
     observation, _ = env.reset(seed=4)
     assert env.view.poses.shape[0] >= 2  # ego and the car to pass, from our `poses` field
     for _ in range(50):
@@ -43,7 +44,8 @@ def test_unreachable_server_names_host_and_port():
 
 def test_scr_backend_matches_embedded_sensors(scr_port):
     """The same scenario over SCR and in-process: the first observation agrees to SCR's 6 digits."""
-    remote = TorcsEnv(task="pass_left", backend="scr", observe_image=False, backend_kwargs={"port": scr_port, "timeout": 30.0})
+    remote = TorcsEnv(task="pass_left", backend="scr", observe_image=False,
+                      backend_kwargs={"port": scr_port, "timeout": 30.0})
     local = TorcsEnv(task="pass_left", observe_image=False)
     far, _ = remote.reset(seed=4)
     near, _ = local.reset(seed=4)

@@ -2,11 +2,10 @@
 
 import pytest
 
-from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
 from torcs_lerobot.evaluation import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.control import pure_pursuit
-from torcs_lerobot.experts.rollout import drive_episode
+from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.sim import CarControl
 from torcs_lerobot.tasks import make_scenario, task_label, task_spec
 
@@ -41,7 +40,7 @@ class Spinner:
 
 def drive(expert, task, seed=0):
     scenario = make_scenario(task, seed)
-    rollout = drive_episode(expert, EmbeddedBackend(), scenario, task_spec(task).frames, seed=seed)
+    rollout = drive_episode(expert, frame_env(task), scenario, task_spec(task).frames, seed=seed)
     return scenario, rollout.views
 
 

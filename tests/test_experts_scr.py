@@ -3,10 +3,9 @@
 import pytest
 from _scr_fixtures import scr_server
 
-from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.evaluation import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
-from torcs_lerobot.experts.rollout import drive_episode
+from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.tasks import make_scenario, task_spec
 
 SEED = 4
@@ -20,9 +19,9 @@ def scr_port():
 
 def test_scripted_pass_over_an_scr_server(scr_port):
     scenario = make_scenario("pass_right", SEED)  # the server builds the same scenario from task and seed
-    backend = make_backend("scr", track=scenario.track, port=scr_port, timeout=30.0)
-    rollout = drive_episode(make_expert("scripted", "pass_right"), backend, scenario, task_spec("pass_right").frames)
-    backend.close()
+    env = frame_env("pass_right", backend="scr", backend_kwargs={"port": scr_port, "timeout": 30.0})
+    rollout = drive_episode(make_expert("scripted", "pass_right"), env, scenario, task_spec("pass_right").frames)
+    env.close()
     assert rollout.views[-1].poses.shape[0] == 2
     outcome = judge_episode("pass_right", scenario, rollout.views)
     assert outcome.success, outcome.reason

@@ -1,20 +1,19 @@
-"""The scripted expert, driven through the real EmbeddedBackend at 10 fps, does every task as stated."""
+"""The scripted expert, driving the env on the embedded backend at 10 fps, does every task as stated."""
 
 import numpy as np
 import pytest
 
-from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
 from torcs_lerobot.evaluation import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
-from torcs_lerobot.experts.rollout import drive_episode
-from torcs_lerobot.tasks import SUBTASKS, TASKS, make_scenario, task_label, task_spec
+from torcs_lerobot.experts.rollout import drive_episode, frame_env
+from torcs_lerobot.tasks import STATED_TASKS, SUBTASKS, make_scenario, task_label, task_spec
 
 
 def scripted_episode(task, seed, frames=None):
     scenario = make_scenario(task, seed)
     frames = frames or task_spec(task).frames
     expert = make_expert("scripted", task)
-    return scenario, drive_episode(expert, EmbeddedBackend(), scenario, frames, fps=10, seed=seed)
+    return scenario, drive_episode(expert, frame_env(task), scenario, frames, seed=seed)
 
 
 @pytest.mark.parametrize("task", ["pass_left", "pass_right", "turn_inside", "turn_outside", "mixed"])
@@ -58,7 +57,19 @@ def test_controls_are_smooth_and_in_range():
 
 
 def test_each_task_has_a_scripted_expert():
-    for task in TASKS:
+    for task in STATED_TASKS:
         assert hasattr(make_expert("scripted", task), "act")
+    with pytest.raises(ValueError, match="needs a side: use pass_left or pass_right"):
+        make_expert("scripted", "pass")
     with pytest.raises(ValueError, match="scripted"):
         make_expert("autopilot", "lap")
+
+
+@pytest.mark.parametrize("seed", [0, 10_000])
+def test_traffic_is_driven_through_without_incident(seed):
+    scenario, rollout = scripted_episode("traffic", seed)
+    outcome = judge_episode("traffic", scenario, rollout.views)
+    assert outcome.success, outcome.reason
+    assert len(rollout.views) == 501
+    assert outcome.distance > 700.0 and "passing" in outcome.reason
+    assert int(outcome.reason.split("passing ")[1].split()[0]) >= 3

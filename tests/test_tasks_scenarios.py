@@ -5,9 +5,12 @@ import pytest
 
 from torcs_lerobot.tasks import (
     EVAL_SEEDS,
+    FAMILIES,
     SUBTASKS,
     TASKS,
     TRAIN_SEEDS,
+    family_of,
+    family_text,
     label_text,
     make_scenario,
     one_hot,
@@ -31,13 +34,42 @@ def test_scenario_is_valid_on_its_track(task):
             assert 0.0 <= spawn.s < track.length
             assert abs(spawn.lateral) < track.width / 2 - 1.5
             assert spawn.speed >= 0.0
-        for opponent in scenario.opponents:
+        if family_of(task) in ("pass", "mixed"):
+            (opponent,) = scenario.opponents
             gap = (opponent.spawn.s - scenario.ego.s) % track.length
             assert CAR_LENGTH * 2 < gap < 40.0, "the slower car starts just ahead of the ego"
             assert opponent.target_speed < scenario.ego.speed - 5.0
             assert abs(opponent.lateral - scenario.ego.lateral) < 1.0, "the ego starts right behind it"
-        assert all(subtask in SUBTASKS for subtask in scenario.subtasks)
-        assert len(scenario.subtasks) == {"mixed": 2, "lap": 0}.get(task, 1)
+        assert all(subtask in SUBTASKS + FAMILIES for subtask in scenario.subtasks)
+        assert len(scenario.subtasks) == {"mixed": 2, "lap": 0, "traffic": 0}.get(task, 1)
+
+
+def test_traffic_spreads_slower_cars_ahead_in_both_lanes():
+    for seed in range(10):
+        scenario = make_scenario("traffic", seed)
+        track = load_track(scenario.track)
+        assert len(scenario.opponents) >= 5
+        gaps = sorted((o.spawn.s - scenario.ego.s) % track.length for o in scenario.opponents)
+        assert gaps[0] > 30.0 and gaps[-1] > 200.0 and min(np.diff(gaps)) > 10.0
+        assert all(o.target_speed < scenario.ego.speed - 5.0 for o in scenario.opponents)
+        lanes = {np.sign(o.lateral) for o in scenario.opponents}
+        assert lanes == {-1.0, 1.0} or seed > 0  # seed 0 shows both lanes
+        for lane in (-1.0, 1.0):  # in each lane the traffic never catches up with itself
+            in_lane = sorted((o for o in scenario.opponents if np.sign(o.lateral) == lane), key=lambda o: o.spawn.s)
+            assert all(a.target_speed <= b.target_speed for a, b in zip(in_lane, in_lane[1:]))
+    assert task_spec("traffic").frames == 500 and task_spec("traffic").fps == 10
+
+
+def test_families_name_no_side():
+    for task in TASKS:
+        family = family_of(task)
+        assert family in FAMILIES and family_text(task) == family_text(family)
+        for side in ("left", "right", "inside", "outside"):
+            assert side not in family and side not in family_text(task)
+    assert family_of("pass_left") == family_of("pass_right") == "pass"
+    assert family_of("turn_inside") == "turn" and family_of("traffic") == "traffic"
+    with pytest.raises(ValueError, match="side"):
+        task_label("pass")
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -49,8 +81,12 @@ def test_seeds_differ_and_repeat(task):
 
 
 def test_both_behaviours_of_a_family_start_from_the_same_situation():
-    assert make_scenario("pass_left", 3).ego == make_scenario("pass_right", 3).ego
-    assert make_scenario("turn_inside", 3).ego == make_scenario("turn_outside", 3).ego
+    for family, sides in (("pass", ("pass_left", "pass_right")), ("turn", ("turn_inside", "turn_outside"))):
+        for seed in (3, 10_005):
+            shared = make_scenario(family, seed)
+            for side in sides:
+                scenario = make_scenario(side, seed)
+                assert scenario.ego == shared.ego and scenario.opponents == shared.opponents
 
 
 def test_turn_scenarios_start_before_left_and_right_corners():

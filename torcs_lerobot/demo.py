@@ -14,11 +14,11 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
 from torcs_lerobot.evaluation import judge_episode
-from torcs_lerobot.experts import drive_episode, make_expert
+from torcs_lerobot.experts import make_expert
+from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.render import CameraRenderer, plot_trajectories, write_mp4
-from torcs_lerobot.tasks import TASKS, make_scenario, task_spec
+from torcs_lerobot.tasks import STATED_TASKS, make_scenario, task_spec
 
 FOCUS_MARGIN_M = 15.0  # around the manoeuvres in their trajectory plots
 
@@ -27,7 +27,7 @@ def demo_episode(task: str, seed: int) -> dict:
     """One scripted episode at the task's own fps and length: camera frames, ego path and outcome."""
     spec = task_spec(task)
     scenario = make_scenario(task, seed)
-    rollout = drive_episode(make_expert("scripted", task), EmbeddedBackend(), scenario, spec.frames, spec.fps, seed)
+    rollout = drive_episode(make_expert("scripted", task), frame_env(task), scenario, spec.frames, seed)
     track = rollout.views[0].track
     camera = CameraRenderer(track)
     outcome = judge_episode(task, scenario, rollout.views)
@@ -52,7 +52,7 @@ def main(argv: list[str] | None = None) -> None:
     args.output.mkdir(parents=True, exist_ok=True)
 
     started = time.perf_counter()
-    episodes = [demo_episode(task, args.seed) for task in tqdm(TASKS, desc="demo episodes", unit="task")]
+    episodes = [demo_episode(task, args.seed) for task in tqdm(STATED_TASKS, desc="demo episodes", unit="task")]
     written: list[Path] = []
     for episode in episodes:
         written.append(write_mp4(episode["frames"], args.output / f"camera_{episode['task']}.mp4", episode["fps"]))
@@ -78,7 +78,8 @@ def main(argv: list[str] | None = None) -> None:
     print(f"\nDemo finished in {time.perf_counter() - started:.1f} s on the embedded simulator.")
     for row in summary:
         verdict = "ok" if row["success"] else f"FAILED ({row['reason']})"
-        print(f"  {row['task']:<13} {row['track']:<11} {row['frames']:>4} frames  {row['dist_raced']:7.1f} m  {verdict}")
+        where = f"{row['task']:<13} {row['track']:<11} {row['frames']:>4} frames"
+        print(f"  {where}  {row['dist_raced']:7.1f} m  {verdict}")
     print("Results:")
     for path in written:
         print(f"  {path}")

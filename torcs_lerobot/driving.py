@@ -103,6 +103,12 @@ class DrivingView:
         )
 
 
+def state_of(batched: dict[str, Any], index: int) -> dict[str, Any]:
+    """Sub-env `index`'s `info["state"]` from a vector env's info (gymnasium stacks every leaf across envs)."""
+    return {key: state_of(value, index) if isinstance(value, dict) else value[index]
+            for key, value in batched.items() if not key.startswith("_")}
+
+
 def no_events() -> StepEvents:
     """The events of a step in which nothing happened (used right after a reset)."""
     return StepEvents(car_collision=False, wall_collision=False, damage_delta=0.0, off_track=False)

@@ -20,7 +20,12 @@ import numpy as np
 from torcs_lerobot.sim import CarSpawn, OpponentPlan, Scenario
 from torcs_lerobot.tracks import Corner, TrackGeometry, find_corners, load_track, longest_straight, straight_before
 
-TASKS = ("pass_left", "pass_right", "turn_inside", "turn_outside", "mixed", "lap")
+TASKS = ("pass_left", "pass_right", "pass", "turn_inside", "turn_outside", "turn", "mixed", "lap", "traffic")
+# Tasks that state the side or lane too: what the scripted expert drives and a dataset records.
+STATED_TASKS = ("pass_left", "pass_right", "turn_inside", "turn_outside", "mixed", "lap", "traffic")
+# A family is what a policy is told (the env's `task`, a dataset's per-frame `task` text); the side or
+# lane within it is the latent code, for evaluation only.
+FAMILIES = ("pass", "turn", "mixed", "lap", "traffic")
 
 # Sub-task id = 2 * kind + the brief's 2-way label (kind 0 = pass, 1 = turn); `mixed` labels frames with it.
 SUBTASKS = ("pass_right", "pass_left", "turn_outside", "turn_inside")
@@ -31,13 +36,20 @@ EVAL_SEEDS = range(10_000, 10_100)  # held out: never used to record training de
 LANE_OFFSET = 3.0  # m, centre of the left (+) / right (-) lane on our 12 m, two-lane tracks
 PASS_OFFSET = 3.2  # m, lateral distance from the slower car's line at which the ego overtakes
 
+FAMILY_TEXTS = {
+    "pass": "pass the car ahead",
+    "turn": "take the corner ahead",
+    "mixed": "pass the car ahead, then take the corner ahead",
+    "lap": "drive a lap of the track",
+    "traffic": "drive on through the traffic ahead",
+}
+# What a person is told (the human driver's instruction, dataset cards): names the side.
 TASK_TEXTS = {
     "pass_left": "pass the car ahead on the left",
     "pass_right": "pass the car ahead on the right",
     "turn_inside": "take the corner in the inside lane",
     "turn_outside": "take the corner in the outside lane",
-    "lap": "drive a lap of the track",
-}
+} | FAMILY_TEXTS
 
 
 @dataclass(frozen=True)
@@ -55,16 +67,19 @@ class TaskSpec:
 PASS_LABELS = ("pass right", "pass left")
 TURN_LABELS = ("outside lane", "inside lane")
 TASK_SPECS = {
-    "pass_left": TaskSpec("pass_left", "tl-street", PASS_LABELS, description=TASK_TEXTS["pass_left"]),
-    "pass_right": TaskSpec("pass_right", "tl-street", PASS_LABELS, description=TASK_TEXTS["pass_right"]),
-    "turn_inside": TaskSpec("turn_inside", "tl-corners", TURN_LABELS, description=TASK_TEXTS["turn_inside"]),
-    "turn_outside": TaskSpec("turn_outside", "tl-corners", TURN_LABELS, description=TASK_TEXTS["turn_outside"]),
+    **{task: TaskSpec(task, "tl-street", PASS_LABELS, description=TASK_TEXTS[task])
+       for task in ("pass_left", "pass_right", "pass")},
+    **{task: TaskSpec(task, "tl-corners", TURN_LABELS, description=TASK_TEXTS[task])
+       for task in ("turn_inside", "turn_outside", "turn")},
     # A pass, the run to the corner and 1.5 s or more in it: 14 s.
     "mixed": TaskSpec("mixed", "tl-dirt", SUBTASKS, frames=140,
                       description="pass the car ahead, then take the corner in the stated lane"),
     # About one lap of tl-corners (2.3 km) for the scripted expert.
     "lap": TaskSpec("lap", "tl-corners", ("free driving",), frames=1200, description=TASK_TEXTS["lap"]),
+    # InfoGAIL's distance setting (Li, Song, Ermon 2017, Table 2): 500 frames among slower traffic.
+    "traffic": TaskSpec("traffic", "tl-street", ("free driving",), frames=500, description=TASK_TEXTS["traffic"]),
 }
+TRAFFIC_CARS = 6  # slower cars spread ahead of the ego in the traffic task
 
 
 def check_task(task: str) -> str:
@@ -72,6 +87,16 @@ def check_task(task: str) -> str:
     if task not in TASKS:
         raise ValueError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
     return task
+
+
+def family_of(task: str) -> str:
+    """The family a task belongs to: "pass", "turn", "mixed", "lap" or "traffic" (never the side)."""
+    return check_task(task).split("_")[0]
+
+
+def family_text(task: str) -> str:
+    """What a policy may be told about `task` (LeRobot's per-frame `task`): the family, never the side."""
+    return FAMILY_TEXTS[family_of(task)]
 
 
 def task_spec(task: str) -> TaskSpec:
@@ -87,7 +112,9 @@ def task_label(task: str) -> int:
     """The constant label of an atomic task (mixed has per-frame labels: see `subtask_id`)."""
     if check_task(task) == "mixed":
         raise ValueError("task 'mixed' has per-frame sub-task labels; use subtask_id(name) per frame")
-    if task == "lap":
+    if task in ("pass", "turn"):
+        raise ValueError(f"task {task!r} states no side: its label is the one an episode showed (behaviour_of)")
+    if task in ("lap", "traffic"):
         return 0
     return SUBTASKS.index(task) % 2
 
@@ -99,7 +126,8 @@ def subtask_id(subtask: str) -> int:
 
 
 def label_text(task: str, label: int) -> str:
-    """Natural-language text of a frame for LeRobot's per-frame `task` field."""
+    """What a frame's label means in words, for people (the human driver's instruction); names the side,
+    so it never goes where a policy reads it (that is `family_text`)."""
     if check_task(task) == "mixed":
         return TASK_TEXTS[SUBTASKS[label]]
     return TASK_TEXTS[task]
@@ -116,10 +144,11 @@ def corner_lane(corner: Corner, inside: bool) -> float:
 
 
 def task_subtasks(task: str, scenario: Scenario) -> tuple[str, ...]:
-    """What `task` asks for on `scenario`: the task itself, mixed's sequence, or nothing (lap)."""
+    """What `task` asks for on `scenario`: the task itself ("pass": either side), mixed's sequence, or
+    nothing (lap, traffic: drive on without incident)."""
     if check_task(task) == "mixed":
         return scenario.subtasks
-    return () if task == "lap" else (task,)
+    return () if task in ("lap", "traffic") else (task,)
 
 
 def make_scenario(task: str, seed: int) -> Scenario:
@@ -127,16 +156,19 @@ def make_scenario(task: str, seed: int) -> Scenario:
     check_task(task)
     if seed < 0:
         raise ValueError(f"seed must be >= 0, got {seed}")
-    # Seeded per manoeuvre family, so pass_left and pass_right (turn_inside and turn_outside) with the
+    # Seeded per family, so pass, pass_left and pass_right (turn, turn_inside and turn_outside) with the
     # same seed start from the same situation: only the stated behaviour differs.
-    rng = np.random.default_rng([seed, ("pass", "turn", "mixed", "lap").index(task.split("_")[0])])
+    family = family_of(task)
+    rng = np.random.default_rng([seed, FAMILIES.index(family)])
     track = load_track(TASK_SPECS[task].track)
-    if task in ("pass_left", "pass_right"):
+    if family == "pass":
         return _pass_scenario(task, seed, track, rng)
-    if task in ("turn_inside", "turn_outside"):
+    if family == "turn":
         return _turn_scenario(task, seed, track, rng)
-    if task == "mixed":
+    if family == "mixed":
         return _mixed_scenario(seed, track, rng)
+    if family == "traffic":
+        return _traffic_scenario(seed, track, rng)
     ego = CarSpawn(s=float(rng.uniform(0.0, 20.0)), lateral=float(rng.uniform(-0.5, 0.5)), speed=0.0)
     # TORCS's own lap-time limit (84.5 s + length / 10), so that slow test drivers finish a lap too.
     max_time = 84.5 + track.length / 10
@@ -185,3 +217,27 @@ def _mixed_scenario(seed: int, track: TrackGeometry, rng: np.random.Generator) -
     ego, opponent = _slow_car_ahead(start + length - needed - float(rng.uniform(0.0, 20.0)), rng, track)
     return Scenario(track=track.name, ego=ego, opponents=[opponent], subtasks=subtasks,
                     name=f"mixed:seed={seed}")
+
+
+def _traffic_scenario(seed: int, track: TrackGeometry, rng: np.random.Generator) -> Scenario:
+    """A long drive with TRAFFIC_CARS slower cars spread ahead in both lanes (InfoGAIL's distance setting).
+
+    Each car keeps its lane; in a lane the car behind is never faster than the one ahead, so the
+    traffic never runs into itself and only the ego has to overtake.
+    """
+    ego = CarSpawn(s=float(rng.uniform(0.0, 100.0)), lateral=-LANE_OFFSET + float(rng.uniform(-0.3, 0.3)),
+                   speed=float(rng.uniform(19.0, 21.0)))
+    gaps = rng.uniform(45.0, 75.0, TRAFFIC_CARS)  # m from one car to the next along the track
+    ahead = np.cumsum(gaps)
+    lanes = rng.choice([-1.0, 1.0], TRAFFIC_CARS) * LANE_OFFSET
+    speeds = rng.uniform(9.0, 13.0, TRAFFIC_CARS)
+    for lane in (-LANE_OFFSET, LANE_OFFSET):
+        in_lane = np.flatnonzero(lanes == lane)  # nearest first
+        speeds[in_lane] = np.sort(speeds[in_lane])
+    opponents = []
+    for distance, lane, speed in zip(ahead, lanes, speeds):
+        lateral = float(lane + rng.uniform(-0.3, 0.3))
+        spawn = CarSpawn(s=float((ego.s + distance) % track.length), lateral=lateral, speed=float(speed))
+        opponents.append(OpponentPlan(spawn=spawn, target_speed=float(speed), lateral=lateral))
+    frames = TASK_SPECS["traffic"].frames / TASK_SPECS["traffic"].fps
+    return Scenario(track=track.name, ego=ego, opponents=opponents, max_time=frames + 10.0, name=f"traffic:seed={seed}")

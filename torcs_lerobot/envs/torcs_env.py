@@ -1,27 +1,36 @@
 """`torcs_lerobot/Torcs-v0`: TORCS driving as a gymnasium env, on any backend.
 
 Observation (a Dict, keys named the way LeRobot's env processing expects them):
-- `pixels`: the first-person camera frame, (H, W, 3) uint8 RGB, 110x200 by default (the brief's crop);
-- `agent_pos`: the brief's 10-d auxiliary vector: speedX, speedY, speedZ (km/h), the actions at t-1
+- `pixels`: the first-person camera frame, (H, W, 3) uint8 RGB, 110x200 by default (InfoGAIL's crop);
+- `agent_pos`: InfoGAIL's 10-d auxiliary vector: speedX, speedY, speedZ (km/h), the actions at t-1
   and t-2 (steer, accel, brake each), damage;
 - `sensors`: the full SCR sensor vector (79 values, `SCR_VECTOR_NAMES` order).
 
-Reward follows the brief: metres raced in the step, and -200 with termination for a collision or
-damage, leaving the track, stalling or driving backwards (InfoGAIL's episode-end rules).
+Reward follows InfoGAIL (Li, Song, Ermon 2017): metres raced in the step, and -200 with termination
+for a collision or damage, leaving the track, stalling or driving backwards.
+
+`task` names the family ("pass", "turn", ...), never the side: a policy must not be told the latent
+code it is meant to show. The side asked for (`pass_left`) only decides what `info["is_success"]`
+judges; `info["behaviour"]` says which side the episode actually showed. `info["state"]` carries the
+privileged per-step record (every car's pose, the sensors, events) as plain values, so the judge,
+the recorder and the online loop work through async vector envs (`DrivingView.from_state`).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import cv2
 import gymnasium as gym
 import numpy as np
 
-from torcs_lerobot.driving import CAR1_TRB1_DIMS, CONTROL_HZ, DrivingView, merge_events
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, CONTROL_HZ, SCR_FIELD_SLICES, DrivingView, merge_events
 from torcs_lerobot.envs.backends import make_backend
+from torcs_lerobot.evaluation import judge_episode
 from torcs_lerobot.render import CameraRenderer
 from torcs_lerobot.sim import SCR_VECTOR_NAMES, CarControl, Scenario
-from torcs_lerobot.tasks import check_task, make_scenario, task_spec
+from torcs_lerobot.tasks import family_of, make_scenario, task_spec
 from torcs_lerobot.tracks import TrackGeometry, load_track
 
 AUX_NAMES = [
@@ -31,11 +40,16 @@ AUX_NAMES = [
     "damage",
 ]  # fmt: skip
 ACTION_NAMES = ["steer", "accel", "brake"]
+CAMERAS = ("ours", "torcs")
 FAILURE_REWARD = -200.0
 # Stalling: below this speed (km/h) for STALL_TIME seconds, once GRACE_TIME has passed since reset.
 STALL_SPEED_KMH = 2.0
 STALL_TIME = 1.0
 GRACE_TIME = 2.0
+# Indices into the sensor vector of the fields read every step.
+_ANGLE, _DAMAGE, _DIST_RACED, _SPEED_X, _SPEED_Y, _SPEED_Z, _TRACK_POS = (
+    SCR_FIELD_SLICES[name].start for name in ("angle", "damage", "distRaced", "speedX", "speedY", "speedZ", "trackPos")
+)
 
 
 class TorcsEnv(gym.Env):
@@ -51,24 +65,39 @@ class TorcsEnv(gym.Env):
         control_steps_per_step: int = 1,
         observe_image: bool = True,
         render_mode: str | None = "rgb_array",
+        camera: str = "ours",
+        episode_steps: int | None = None,
         backend_kwargs: dict[str, Any] | None = None,
     ) -> None:
-        check_task(task)
+        """`episode_steps`: env steps after which an episode is truncated and judged (None: the
+        scenario's time limit). Give it rather than gymnasium's `max_episode_steps`, whose wrapper
+        ends the episode where the env cannot see it, so `info["is_success"]` would never be set."""
+        self.task = family_of(task)
+        self.asked = task  # the side asked for: for the judge only, never shown to a policy
         height, width = image_size
         if height < 8 or width < 8:
             raise ValueError(f"image_size {image_size} is too small: give at least (8, 8), e.g. (110, 200)")
         if control_steps_per_step < 1:
             raise ValueError("control_steps_per_step must be >= 1 (1 = 50 Hz, 5 = 10 Hz)")
-        self.task = task
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r}: choose one of {', '.join(CAMERAS)}")
+        if camera == "torcs" and backend != "torcs":
+            raise ValueError(f"camera='torcs' renders inside real TORCS: use backend='torcs' (got {backend!r})")
+        if episode_steps is not None and episode_steps < 1:
+            raise ValueError(f"episode_steps must be >= 1 or None, got {episode_steps}")
         self.image_size = (int(height), int(width))
         self.control_steps_per_step = int(control_steps_per_step)
         self.observe_image = observe_image
         self.render_mode = render_mode
+        self.camera = camera
+        self.episode_steps = episode_steps
         self.metadata = {**self.metadata, "render_fps": CONTROL_HZ / self.control_steps_per_step}
         self.backend_name = backend
         kwargs = dict(backend_kwargs or {})
         if backend == "scr":
             kwargs.setdefault("track", task_spec(task).track)
+        if camera == "torcs":
+            kwargs["camera"] = "torcs"
         self.backend = make_backend(backend, **kwargs)
         self.observation_space = gym.spaces.Dict(
             {
@@ -84,9 +113,11 @@ class TorcsEnv(gym.Env):
         self.scenario: Scenario | None = None
         self.view: DrivingView | None = None
         self._camera: CameraRenderer | None = None
-        self._previous_actions = np.zeros((2, 3), dtype=np.float32)
+        self._previous_actions = [0.0] * 6  # steer, accel, brake at t-1, then at t-2
         self._slow_since: float | None = None
         self._frame: np.ndarray | None = None
+        self._states: list[dict[str, Any]] = []  # info["state"] of every step of the episode, for the judge
+        self._steps = 0
 
     # -- gymnasium API -------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -94,23 +125,31 @@ class TorcsEnv(gym.Env):
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
         options = options or {}
-        self.scenario = options.get("scenario") or make_scenario(self.task, seed)
-        if self.observe_image or self.render_mode == "rgb_array":
+        self.scenario = options.get("scenario") or make_scenario(self.asked, seed)
+        if self.camera == "ours" and (self.observe_image or self.render_mode == "rgb_array"):
             # Build the camera before the race starts: an SCR server does not wait for a client
             # that is busy loading renderer kernels.
             self._camera_for(load_track(self.scenario.track))
         self.view = self.backend.reset(self.scenario, seed)
-        self._previous_actions[:] = 0.0
+        self._previous_actions = [0.0] * 6
         self._slow_since = None
         self._frame = None
-        return self._observation(), self._info(events=[])
+        self._steps = 0
+        state = self.view.as_state(self.scenario.name)
+        self._states = [state]
+        sensors = state["sensors"].tolist()
+        return self._observation(sensors), self._info(sensors, state, [], ended=False)
 
     def step(self, action):
         if self.view is None:
             raise RuntimeError("call reset() before step()")
-        action = np.clip(np.asarray(action, dtype=np.float32).reshape(3), self.action_space.low, self.action_space.high)
-        control = CarControl(steer=float(action[0]), accel=float(action[1]), brake=float(action[2]))
-        start_raced = self.view.field("distRaced")
+        values = action.tolist() if isinstance(action, np.ndarray) else list(action)
+        if len(values) != 3:
+            raise ValueError(f"action must hold 3 values (steer, accel, brake), got {action!r}")
+        steer = min(max(values[0], -1.0), 1.0)
+        accel, brake = min(max(values[1], 0.0), 1.0), min(max(values[2], 0.0), 1.0)
+        control = CarControl(steer=steer, accel=accel, brake=brake)
+        start_raced = float(self.view.sensors[_DIST_RACED])
         view = self.backend.step(control)
         events = view.events
         for _ in range(self.control_steps_per_step - 1):
@@ -118,15 +157,20 @@ class TorcsEnv(gym.Env):
             events = merge_events(events, view.events)
         view.events = events
         self.view = view
-        self._previous_actions[1] = self._previous_actions[0]
-        self._previous_actions[0] = action
+        self._previous_actions = [steer, accel, brake, *self._previous_actions[:3]]
         self._frame = None
+        self._steps += 1
 
-        failures = self._failures(view)
+        state = view.as_state(self.scenario.name)
+        self._states.append(state)
+        sensors = state["sensors"].tolist()
+        failures = self._failures(sensors, view.time)
         terminated = bool(failures)
-        reward = view.field("distRaced") - start_raced + (FAILURE_REWARD if terminated else 0.0)
-        truncated = (not terminated) and view.time >= self.scenario.max_time
-        return self._observation(), float(reward), terminated, bool(truncated), self._info(failures)
+        reward = sensors[_DIST_RACED] - start_raced + (FAILURE_REWARD if terminated else 0.0)
+        out_of_steps = self.episode_steps is not None and self._steps >= self.episode_steps
+        truncated = not terminated and (view.time >= self.scenario.max_time or out_of_steps)
+        info = self._info(sensors, state, failures, ended=terminated or truncated)
+        return self._observation(sensors), float(reward), terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.view is None:
@@ -137,38 +181,43 @@ class TorcsEnv(gym.Env):
         self.backend.close()
 
     # -- helpers -------------------------------------------------------------------------------
-    def _failures(self, view: DrivingView) -> list[str]:
-        """The brief's episode-ending events that happened in this step."""
+    def _failures(self, sensors: list[float], time: float) -> list[str]:
+        """InfoGAIL's episode-ending events that happened in this step."""
+        events = self.view.events
         failures = []
-        if view.events.car_collision or view.events.wall_collision or view.events.damage_delta > 0.0:
+        if events.car_collision or events.wall_collision or events.damage_delta > 0.0:
             failures.append("collision")
-        if abs(view.field("trackPos")) > 1.0:
+        if abs(sensors[_TRACK_POS]) > 1.0:
             failures.append("off_track")
-        if view.field("speedX") < STALL_SPEED_KMH and view.time > GRACE_TIME:
-            self._slow_since = view.time if self._slow_since is None else self._slow_since
-            if view.time - self._slow_since >= STALL_TIME:
+        speed = sensors[_SPEED_X]
+        if speed < STALL_SPEED_KMH and time > GRACE_TIME:
+            self._slow_since = time if self._slow_since is None else self._slow_since
+            if time - self._slow_since >= STALL_TIME:
                 failures.append("stalled")
         else:
             self._slow_since = None
-        if np.cos(view.field("angle")) < 0.0 and view.field("speedX") > STALL_SPEED_KMH:
+        if speed > STALL_SPEED_KMH and math.cos(sensors[_ANGLE]) < 0.0:
             failures.append("backwards")
         return failures
 
-    def _observation(self) -> dict[str, np.ndarray]:
-        view = self.view
-        aux = np.empty(len(AUX_NAMES), dtype=np.float32)
-        aux[0:3] = (view.field("speedX"), view.field("speedY"), view.field("speedZ"))
-        aux[3:9] = self._previous_actions.reshape(-1)
-        aux[9] = view.field("damage")
-        if self.observe_image:
-            pixels = self._camera_frame()
-        else:
-            pixels = np.zeros((*self.image_size, 3), dtype=np.uint8)
-        return {"pixels": pixels, "agent_pos": aux, "sensors": view.sensors.astype(np.float32, copy=False)}
+    def _observation(self, sensors: list[float]) -> dict[str, np.ndarray]:
+        aux = np.array(
+            [sensors[_SPEED_X], sensors[_SPEED_Y], sensors[_SPEED_Z], *self._previous_actions, sensors[_DAMAGE]],
+            dtype=np.float32,
+        )
+        pixels = self._camera_frame() if self.observe_image else np.zeros((*self.image_size, 3), dtype=np.uint8)
+        return {"pixels": pixels, "agent_pos": aux, "sensors": np.array(sensors, dtype=np.float32)}
 
     def _camera_frame(self) -> np.ndarray:
         if self._frame is None:
-            self._frame = self._camera_for(self.view.track).render(self.view.poses, self.view.dims, 0)
+            view = self.view
+            if self.camera == "torcs":
+                if view.frame is None:
+                    raise RuntimeError("the torcs backend sent no camera frame: rebuild its robot with `make torcs`")
+                height, width = self.image_size
+                self._frame = cv2.resize(view.frame, (width, height), interpolation=cv2.INTER_AREA)
+            else:
+                self._frame = self._camera_for(view.track).render(view.poses, view.dims, 0)
         return self._frame
 
     def _camera_for(self, track: TrackGeometry) -> CameraRenderer:
@@ -180,11 +229,23 @@ class TorcsEnv(gym.Env):
             self._camera.render(np.array([[x, y, 0.0, heading]]), np.array([CAR1_TRB1_DIMS]), 0)
         return self._camera
 
-    def _info(self, events: list[str]) -> dict[str, Any]:
-        view = self.view
-        return {
-            "dist_raced": view.field("distRaced"),
-            "time": view.time,
-            "events": events,
+    def _info(self, sensors: list[float], state: dict[str, Any], failures: list[str], ended: bool) -> dict[str, Any]:
+        info = {
+            "dist_raced": sensors[_DIST_RACED],
+            "time": state["time"],
             "task": self.task,
+            "state": state,
+            "failures": failures,
+            "is_success": False,
+            "behaviour": -1,
         }
+        if ended:
+            info["is_success"], info["behaviour"] = self._judge()
+        return info
+
+    def _judge(self) -> tuple[bool, int]:
+        """Judge the episode that just ended from its states, as any consumer of `info` would."""
+        track = self.view.track
+        views = [DrivingView.from_state(state, track) for state in self._states]
+        outcome = judge_episode(self.asked, self.scenario, views)
+        return outcome.success, outcome.behaviour

@@ -1,9 +1,10 @@
-"""Expert drivers for the tasks, and the judge of what an episode showed.
+"""Expert drivers for the tasks.
 
 - `make_expert("scripted", task)`: privileged scripted driver (smooth lane changes, pure pursuit,
   gentle speed control), used to record the demonstration datasets;
 - `make_expert("keyboard" | "gamepad", task)`: a human driving in a pygame window;
-- `drive_episode(expert, backend, scenario, frames, fps)`: one episode at a frame rate.
+- `drive_episode(expert, env, scenario, frames)`: one episode of the env (`frame_env(task)` steps at
+  the task's frame rate), the expert reading views rebuilt from `info["state"]`.
 Every expert follows the `Expert` protocol and sees only `DrivingView`s.
 """
 
@@ -12,7 +13,7 @@ from __future__ import annotations
 from typing import Any, Protocol
 
 from torcs_lerobot.driving import DrivingView
-from torcs_lerobot.experts.rollout import Rollout, drive_episode
+from torcs_lerobot.experts.rollout import Rollout, drive_episode, frame_env
 from torcs_lerobot.sim import CarControl, Scenario
 
 EXPERT_KINDS = ("scripted", "keyboard", "gamepad")
@@ -46,4 +47,4 @@ def make_expert(kind: str, task: str, **kwargs: Any) -> Expert:
     raise ValueError(f"unknown expert kind {kind!r}: choose one of {', '.join(EXPERT_KINDS)}")
 
 
-__all__ = ["EXPERT_KINDS", "Expert", "Rollout", "drive_episode", "make_expert"]
+__all__ = ["EXPERT_KINDS", "Expert", "Rollout", "drive_episode", "frame_env", "make_expert"]

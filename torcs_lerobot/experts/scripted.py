@@ -28,7 +28,7 @@ from torcs_lerobot.experts.control import (
     rate_limit,
 )
 from torcs_lerobot.sim import CarControl, Scenario
-from torcs_lerobot.tasks import PASS_OFFSET, check_task, corner_lane, task_subtasks
+from torcs_lerobot.tasks import LANE_OFFSET, PASS_OFFSET, check_task, corner_lane, task_subtasks
 
 LANE_CHANGE_TIME = 1.3  # s for a full lane change
 LOOKAHEAD_TIME = 0.7  # s of travel to the pure-pursuit goal point
@@ -38,13 +38,19 @@ BRAKING = 3.5  # m/s^2 planned braking before a bend
 RETURN_MARGIN = 0.8  # m beyond the pass clearance before turning back in
 FREE_DRIVING_SPEED = 25.0  # m/s cruise when the scenario starts from rest (lap)
 FOLLOW_HEADWAY = 1.0  # s kept to a car ahead in the ego's path
+TRAFFIC_LOOKAHEAD = 45.0  # m ahead in its lane at which a slower car makes the ego change lanes (traffic task)
+TRAFFIC_BEHIND = 12.0  # m behind the ego that the other lane must be free for it to move over
 
 
 class ScriptedExpert:
     """Expert protocol: `reset(scenario, view)`, then `act(view)` and `label(view)` each frame."""
 
     def __init__(self, task: str) -> None:
-        self.task = check_task(task)
+        if check_task(task) in ("pass", "turn"):
+            first, second = ("pass_left", "pass_right") if task == "pass" else ("turn_inside", "turn_outside")
+            raise ValueError(f"the scripted expert needs a side: use {first} or {second} "
+                             f"(the env's task may still be {task!r})")
+        self.task = task
 
     def reset(self, scenario: Scenario, view: DrivingView) -> None:
         self.traffic = TrafficTracker(view.track)
@@ -67,7 +73,10 @@ class ScriptedExpert:
 
         target = self._target_lateral(traffic)
         if target is not None and abs(target - self.path.target) > 0.25:
-            self.path.change(s, target, max(speed * LANE_CHANGE_TIME, 12.0))
+            # In traffic the ego often pulls out from behind a slow car and speeds up during the change:
+            # plan its length at the cruise speed, or it would be over in a fraction of LANE_CHANGE_TIME.
+            change_speed = max(speed, self.cruise) if self.task == "traffic" else speed
+            self.path.change(s, target, max(change_speed * LANE_CHANGE_TIME, 12.0))
 
         track = view.track
         goal_s = s + max(LOOKAHEAD_TIME * speed, 5.0)
@@ -85,6 +94,8 @@ class ScriptedExpert:
     def _target_lateral(self, traffic: Traffic) -> float | None:
         """The offset the current sub-task wants; None keeps the current path."""
         subtask = self.progress.current
+        if self.task == "traffic":
+            return self._traffic_lane(traffic)
         if subtask is None:
             return 0.0 if self.task == "lap" else None
         if subtask.startswith("turn"):
@@ -94,6 +105,21 @@ class ScriptedExpert:
             return slow_line  # clear ahead: back in front of it
         side = 1.0 if subtask == "pass_left" else -1.0
         return slow_line + side * PASS_OFFSET
+
+    def _traffic_lane(self, traffic: Traffic) -> float:
+        """Keep the lane unless a slower car is close ahead in it and the other lane is free around the ego."""
+        lane = math.copysign(LANE_OFFSET, self.path.target)
+        if self._lane_clear(traffic, lane, behind=0.0, ahead=TRAFFIC_LOOKAHEAD):
+            return lane
+        other_free = self._lane_clear(traffic, -lane, behind=TRAFFIC_BEHIND, ahead=TRAFFIC_LOOKAHEAD + 20.0)
+        return -lane if other_free else lane
+
+    def _lane_clear(self, traffic: Traffic, lane: float, behind: float, ahead: float) -> bool:
+        """No car in `lane` from `behind` m behind the ego to `ahead` m ahead (centre to centre)."""
+        for car in range(1, len(traffic.s)):
+            if abs(traffic.lateral[car] - lane) < LANE_OFFSET - 0.5 and -behind <= traffic.gap(car) <= ahead:
+                return False
+        return True
 
     def _target_speed(self, track, traffic: Traffic, s: float, speed: float) -> float:
         lateral_accel = LATERAL_ACCEL * G * track.surface_friction

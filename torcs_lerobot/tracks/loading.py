@@ -71,7 +71,7 @@ def track_path(name: str) -> Path:
                      + ("" if torcs_tracks() else f" (TORCS's tracks need torcs-data: {INSTALL_HINT})"))
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _load_cached(path: Path) -> TrackGeometry:
     return parse_track_xml(path)
 
