@@ -1,13 +1,15 @@
 """The embedded TORCS-like simulator: car1-trb1 cars on a TORCS track, scripted traffic, SCR sensors.
 
 `Simulator` holds every car's state in preallocated structured arrays and runs each control step
-(10 physics steps of 2 ms for all cars, collisions, the ego's SCR sensors) in two numba calls.
+(10 physics steps of 2 ms for all cars, collisions) in one numba call. The ego's SCR sensors (19
+rangefinders, the costliest part) are computed when first read after a step: a 10 Hz env holds its
+command for 5 control steps and only looks at the last one's sensors.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -43,6 +45,8 @@ class Simulator:
         self._car_record = self.car_params.to_record()
         self._set_track(track, key=track.name)
         self._sensor_values = np.zeros(SCR_VECTOR_SIZE)
+        self._sensors_fresh = False  # _sensor_values describe the current state
+        self._focus_request, self._focus_valid = 0.0, False  # the current step's focus reading, if any
         self._events = np.zeros(4)
         self.n_cars = 0
         self.time = 0.0
@@ -66,8 +70,8 @@ class Simulator:
         if angles.shape != (19,) or not np.all(np.isfinite(angles)):
             raise ValueError(f"track sensor angles must be 19 finite numbers in degrees, got {list(degrees)!r}")
         self._ray_angles[:] = np.radians(angles)
-        if self.n_cars:
-            self._compute_sensors(focus=None)
+        self._focus_valid = False  # new rays: no focus reading until the next request
+        self._sensors_fresh = False
 
     def reset(self, scenario: Scenario, seed: int | None = None) -> None:
         """Put the cars where `scenario` says (loading its track if it is another one); clock at 0."""
@@ -100,7 +104,7 @@ class Simulator:
                                        for v in (change.at_s, change.at_time, change.lateral, change.speed)]
         self.car_dims = np.tile([self.car_params.length, self.car_params.width, self.car_params.height],
                                 (self.n_cars, 1))
-        self._compute_sensors(focus=None)
+        self._request_focus(None)
 
     def _spawn(self, i: int, spawn: CarSpawn, fuel: float) -> None:
         who = "ego" if i == 0 else f"opponent {i}"
@@ -140,26 +144,55 @@ class Simulator:
                      self.n_substeps, self.physics_dt, self.scenario.damage_factor, self._track_arrays,
                      self._events)
         self.time += self.control_dt
-        self._compute_sensors(control.focus)
+        self._request_focus(control.focus)
         events = self._events
         return StepEvents(car_collision=bool(events[EV_CAR]), wall_collision=bool(events[EV_WALL]),
                           damage_delta=float(events[EV_DAMAGE]), off_track=bool(events[EV_OFF_TRACK]))
 
-    def _compute_sensors(self, focus: int | None) -> None:
-        focus_valid = focus is not None and self.time - self._last_focus_time >= FOCUS_PERIOD - 1e-9
-        if focus_valid:
+    def _request_focus(self, focus: int | None) -> None:
+        """Decide now whether this step's focus request gets a reading (at most one per FOCUS_PERIOD,
+        whether or not the sensors are read), and mark the sensors stale."""
+        self._focus_valid = focus is not None and self.time - self._last_focus_time >= FOCUS_PERIOD - 1e-9
+        if self._focus_valid:
             self._last_focus_time = self.time
-        fill_ego_sensors(self._sensor_values, self._state, self._params[0], 0, self.time, self._ray_angles,
-                         float(focus or 0), focus_valid, self.track.width, self._track_arrays)
+        self._focus_request = float(focus or 0)
+        self._sensors_fresh = False
 
     # --- reading ------------------------------------------------------------------------------
+    def sensor_values(self) -> np.ndarray:
+        """(79,) float64, every SCR field of the ego car now (the simulator's own buffer: do not keep it
+        across steps, copy it). Computed on the first read after a step."""
+        if not self._sensors_fresh and self.n_cars:
+            fill_ego_sensors(self._sensor_values, self._state, self._params[0], 0, self.time, self._ray_angles,
+                             self._focus_request, self._focus_valid, self.track.width, self._track_arrays)
+            self._sensors_fresh = True
+        return self._sensor_values
+
+    def sensors_later(self) -> Callable[[], np.ndarray]:
+        """A function giving this instant's (79,) sensor values when called, even after further steps:
+        it keeps a copy of the cars' state (about 1 us) and casts the rangefinders (the sensors' cost)
+        only if called. Backends hand it out for the control steps nobody may look at."""
+        if self._sensors_fresh or not self.n_cars:
+            values = self._sensor_values.copy()
+            return lambda: values
+        cars, params, time, angles = self._state.copy(), self._params[0], self.time, self._ray_angles.copy()
+        focus_request, focus_valid, width, arrays = self._focus_request, self._focus_valid, self.track.width, self._track_arrays
+
+        def compute() -> np.ndarray:
+            out = np.empty(SCR_VECTOR_SIZE)
+            fill_ego_sensors(out, cars, params, 0, time, angles, focus_request, focus_valid, width, arrays)
+            return out
+
+        return compute
+
     def sensors(self) -> ScrSensors:
         """Every SCR field of the ego car, in SCR units (a copy)."""
-        return ScrSensors(self._sensor_values.copy())
+        return ScrSensors(self.sensor_values().copy())
 
     def car_poses(self) -> np.ndarray:
         """(n_cars, 4): x, y, z, yaw of every car, world frame, ego first."""
-        return np.stack([self.state.x, self.state.y, self.state.z, self.state.yaw], axis=1)
+        state = self._state  # the plain structured array: its fields read ~10x faster than the recarray's
+        return np.stack([state["x"], state["y"], state["z"], state["yaw"]], axis=1)
 
     def track_positions(self) -> np.ndarray:
         """(n_cars, 3): distance from start, lateral (+ left), speed along the car's axis (m/s)."""

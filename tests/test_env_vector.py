@@ -1,0 +1,122 @@
+"""Our vector env: the same trajectories as single envs, gymnasium's autoreset and info merging,
+`info["state"]` from every worker, errors surfaced, and no process left after close()."""
+
+from __future__ import annotations
+
+import multiprocessing
+
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+from torcs_lerobot.driving import DrivingView
+from torcs_lerobot.envs.torcs_env import TorcsEnv
+from torcs_lerobot.envs.vector import TorcsVectorEnv, make_vector_env
+
+NUM_ENVS = 3
+SEED = 11
+STEPS = 40
+# Small frames keep it quick; 10 Hz env steps as the online loop takes them.
+ENV_KWARGS = {"task": "pass_left", "image_size": (24, 40), "control_steps_per_step": 5}
+
+
+def _actions(steps: int, num_envs: int) -> np.ndarray:
+    """Hard steering for some envs so that episodes end (off track) and autoreset is exercised."""
+    rng = np.random.default_rng(0)
+    actions = np.zeros((steps, num_envs, 3), dtype=np.float32)
+    actions[..., 0] = rng.uniform(-1.0, 1.0, (steps, num_envs)) * np.array([0.05, 1.0, 0.6])[:num_envs]
+    actions[..., 1] = 0.6
+    return actions
+
+
+def _single_env_rollout(actions: np.ndarray) -> list[dict]:
+    """What gymnasium's next-step autoreset gives, written out with plain TorcsEnvs in this process."""
+    records = []
+    for i in range(actions.shape[1]):
+        env = TorcsEnv(**ENV_KWARGS)
+        observation, info = env.reset(seed=SEED + i)
+        steps, ended = [(observation, 0.0, False, False, info)], False
+        for action in actions[:, i]:
+            if ended:
+                observation, info = env.reset()
+                steps.append((observation, 0.0, False, False, info))
+                ended = False
+            else:
+                steps.append(env.step(action))
+                ended = steps[-1][2] or steps[-1][3]
+        records.append(steps)
+        env.close()
+    return records
+
+
+@pytest.fixture(scope="module")
+def vector_rollout():
+    actions = _actions(STEPS, NUM_ENVS)
+    envs = make_vector_env(NUM_ENVS, num_workers=2, **ENV_KWARGS)
+    observation, info = envs.reset(seed=SEED)
+    steps = [(observation, np.zeros(NUM_ENVS), np.zeros(NUM_ENVS, bool), np.zeros(NUM_ENVS, bool), info)]
+    for action in actions:
+        steps.append(envs.step(action))
+    tasks = envs.call("task")
+    envs.close()
+    return envs, steps, tasks, actions
+
+
+def test_same_trajectories_as_single_envs_with_autoreset(vector_rollout):
+    _, steps, _, actions = vector_rollout
+    expected = _single_env_rollout(actions)
+    for i in range(NUM_ENVS):
+        for t, (observation, reward, terminated, truncated, info) in enumerate(steps):
+            want_observation, want_reward, want_terminated, want_truncated, want_info = expected[i][t]
+            for key in ("pixels", "agent_pos", "sensors"):
+                np.testing.assert_array_equal(observation[key][i], want_observation[key], err_msg=f"env {i} step {t} {key}")
+            assert reward[i] == pytest.approx(want_reward) and terminated[i] == want_terminated
+            assert truncated[i] == want_truncated
+            np.testing.assert_array_equal(info["state"]["poses"][i], want_info["state"]["poses"])
+            assert info["failures"][i] == want_info["failures"]
+    ended = [t for t, step in enumerate(steps) if step[2][1] or step[3][1]]
+    assert ended, "env 1 steers hard and must leave the track within the test"
+    after = steps[ended[0] + 1]  # the next step resets env 1: reset observation, reward 0, not ended
+    assert after[1][1] == 0.0 and not after[2][1] and not after[3][1]
+    assert after[4]["state"]["time"][1] == 0.0
+
+
+def test_infos_merged_like_gymnasium_and_state_rebuilds_a_view(vector_rollout):
+    envs, steps, tasks, _ = vector_rollout
+    assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    info = steps[-1][4]
+    assert info["_state"].tolist() == [True] * NUM_ENVS and info["state"]["_poses"].all()
+    assert info["state"]["sensors"].shape == (NUM_ENVS, 79) and info["state"]["events"]["off_track"].shape == (NUM_ENVS,)
+    state = {key: info["state"][key][1] for key in ("poses", "dims", "sensors", "time", "track")}
+    state["events"] = {name: values[1] for name, values in info["state"]["events"].items() if not name.startswith("_")}
+    view = DrivingView.from_state(state)
+    assert view.poses.shape == (2, 4) and view.track.name == state["track"]
+    assert tasks == ("pass",) * NUM_ENVS  # `call` reaches every env, in order
+
+
+def test_observations_fit_the_batched_space(vector_rollout):
+    envs, steps, _, _ = vector_rollout
+    assert envs.observation_space.contains(steps[-1][0])
+    assert envs.action_space.shape == (NUM_ENVS, 3)
+
+
+def test_close_leaves_no_process(vector_rollout):
+    envs = vector_rollout[0]
+    assert envs.closed
+    ours = [child for child in multiprocessing.active_children() if child.name.startswith("TorcsVectorEnv")]
+    assert ours == []
+
+
+def test_worker_error_is_raised_with_its_traceback_and_ends_the_workers():
+    envs = TorcsVectorEnv(2, num_workers=2, task="lap", observe_image=False, render_mode=None)
+    with pytest.raises(RuntimeError, match="no_such_attribute"):
+        envs.call("no_such_attribute")
+    assert envs.closed
+    assert not [child for child in multiprocessing.active_children() if child.name.startswith("TorcsVectorEnv")]
+
+
+def test_bad_arguments_fail_before_any_worker_starts():
+    with pytest.raises(ValueError, match="num_workers"):
+        make_vector_env(2, num_workers=3, task="lap")
+    with pytest.raises(ValueError, match="unknown task"):
+        make_vector_env(2, task="no_such_task")

@@ -1,0 +1,259 @@
+"""Many `TorcsEnv`s stepping at once: a gymnasium `VectorEnv` with a few worker processes.
+
+Why not gymnasium's `AsyncVectorEnv`: it runs one process per env and pays a pipe round trip per
+env and step; with more envs than cores that traffic and the context switches eat the gain (2 envs
+on 2 cores gave about 0.35x one env's steps/s). Here each worker process holds several envs and
+steps them in turn: one round trip per worker and step, observations (the camera frames) written
+into shared memory, only rewards, flags and infos pickled over the pipe. The online loop batches
+its policy forward over all envs between two steps.
+
+It behaves as gymnasium 1.x's vector envs do: next-step autoreset (the step after a terminal one
+resets that env, returns its reset observation, reward 0 and the reset info), infos merged with
+`VectorEnv._add_info` (so `info["state"]` of every env crosses the processes, with its `_state`
+mask), reset seeds `seed + i`, `call` / `get_attr` / `set_attr`. Workers are started with `spawn`
+(safe with threads and numba), and `close()` ends them all.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import traceback
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space, create_shared_memory, read_from_shared_memory, write_to_shared_memory
+
+from torcs_lerobot.envs.torcs_env import TorcsEnv
+
+CLOSE_TIMEOUT_S = 10.0  # how long close() waits for a worker before terminating it
+
+
+def default_workers(num_envs: int) -> int:
+    """One worker per core this process may use, never more than envs."""
+    return max(1, min(num_envs, len(os.sched_getaffinity(0))))
+
+
+def make_vector_env(num_envs: int, num_workers: int | None = None, **env_kwargs: Any) -> TorcsVectorEnv:
+    """`num_envs` TorcsEnv(**env_kwargs) stepping together in `num_workers` processes (default: one per core)."""
+    return TorcsVectorEnv(num_envs, num_workers=num_workers, **env_kwargs)
+
+
+class TorcsVectorEnv(VectorEnv):
+    """`num_envs` copies of `TorcsEnv(**env_kwargs)`, split over `num_workers` processes."""
+
+    def __init__(self, num_envs: int, num_workers: int | None = None, copy: bool = True, **env_kwargs: Any) -> None:
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        num_workers = default_workers(num_envs) if num_workers is None else num_workers
+        if not 1 <= num_workers <= num_envs:
+            raise ValueError(f"num_workers must be in [1, num_envs={num_envs}], got {num_workers}")
+        probe = TorcsEnv(**env_kwargs)  # the spaces and metadata; builds no race
+        self.single_observation_space = probe.observation_space
+        self.single_action_space = probe.action_space
+        self.metadata = {**probe.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
+        self.render_mode = probe.render_mode
+        probe.close()
+        self.num_envs = num_envs
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.copy = copy
+        self.env_kwargs = env_kwargs
+
+        context = multiprocessing.get_context("spawn")
+        shared = create_shared_memory(self.single_observation_space, n=num_envs, ctx=context)
+        self._observations = read_from_shared_memory(self.single_observation_space, shared, n=num_envs)
+        bounds = np.linspace(0, num_envs, num_workers + 1).round().astype(int)
+        self._slices = [slice(int(start), int(stop)) for start, stop in zip(bounds[:-1], bounds[1:])]
+        self._pipes: list[Connection] = []
+        self._processes: list[multiprocessing.process.BaseProcess] = []
+        for index, envs in enumerate(self._slices):
+            parent, child = context.Pipe()
+            process = context.Process(
+                target=_worker,
+                name=f"TorcsVectorEnv-worker-{index}",
+                args=(child, envs.start, envs.stop - envs.start, env_kwargs, shared),
+                daemon=True,
+            )
+            process.start()
+            child.close()
+            self._pipes.append(parent)
+            self._processes.append(process)
+        self._gather()  # every worker built its envs (or raised)
+
+    # -- gymnasium VectorEnv API ---------------------------------------------------------------
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        """Reset every env (or those in `options["reset_mask"]`); an int seed gives env i `seed + i`."""
+        if seed is None:
+            seeds: list[int | None] = [None] * self.num_envs
+        elif isinstance(seed, int):
+            seeds = [seed + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"reset(seed=[...]) needs one seed per env ({self.num_envs}), got {len(seeds)}")
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
+        if mask.shape != (self.num_envs,):
+            raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
+        for pipe, envs in zip(self._pipes, self._slices):
+            resets = [(seeds[i], options) if mask[i] else None for i in range(envs.start, envs.stop)]
+            pipe.send(("reset", resets))
+        infos: dict[str, Any] = {}
+        for envs, worker_infos in zip(self._slices, self._gather()):
+            for i, info in zip(range(envs.start, envs.stop), worker_infos):
+                if info is not None:
+                    infos = self._add_info(infos, info, i)
+        return self._read_observations(), infos
+
+    def step(self, actions):
+        actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        for pipe, envs in zip(self._pipes, self._slices):
+            pipe.send(("step", actions[envs]))
+        rewards = np.zeros(self.num_envs, dtype=np.float64)
+        terminations = np.zeros(self.num_envs, dtype=np.bool_)
+        truncations = np.zeros(self.num_envs, dtype=np.bool_)
+        infos: dict[str, Any] = {}
+        for envs, (worker_rewards, worker_terminations, worker_truncations, worker_infos) in zip(
+            self._slices, self._gather()
+        ):
+            rewards[envs] = worker_rewards
+            terminations[envs] = worker_terminations
+            truncations[envs] = worker_truncations
+            for i, info in zip(range(envs.start, envs.stop), worker_infos):
+                infos = self._add_info(infos, info, i)
+        return self._read_observations(), rewards, terminations, truncations, infos
+
+    def render(self) -> tuple[np.ndarray | None, ...]:
+        return self.call("render")
+
+    def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:
+        """`getattr(env, name)(*args, **kwargs)` on every env (or the attribute, if not callable)."""
+        for pipe in self._pipes:
+            pipe.send(("call", (name, args, kwargs)))
+        return tuple(value for worker_values in self._gather() for value in worker_values)
+
+    def get_attr(self, name: str) -> tuple[Any, ...]:
+        return self.call(name)
+
+    def set_attr(self, name: str, values: Any) -> None:
+        """Set `name` on every env: one value for all, or a list/tuple with one per env."""
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"set_attr({name!r}, values) needs one value per env ({self.num_envs}), got {len(values)}")
+        for pipe, envs in zip(self._pipes, self._slices):
+            pipe.send(("set_attr", (name, list(values[envs]))))
+        self._gather()
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Ask every worker to close its envs, then make sure no worker process is left."""
+        for pipe in self._pipes:
+            try:
+                pipe.send(("close", None))
+            except (BrokenPipeError, OSError):
+                pass  # that worker is gone already
+        for process, pipe in zip(self._processes, self._pipes):
+            process.join(CLOSE_TIMEOUT_S)
+            if process.is_alive():
+                process.terminate()
+                process.join()
+            pipe.close()
+
+    def __del__(self) -> None:
+        if not getattr(self, "closed", True) and getattr(self, "_processes", None):
+            self.close()
+
+    def __repr__(self) -> str:
+        return f"TorcsVectorEnv(num_envs={self.num_envs}, workers={len(self._processes)}, {self.env_kwargs})"
+
+    # -- helpers -------------------------------------------------------------------------------
+    def _gather(self) -> list[Any]:
+        """Every worker's answer to the command just sent; a worker's error is raised here."""
+        answers, errors = [], []
+        for index, pipe in enumerate(self._pipes):
+            try:
+                ok, payload = pipe.recv()
+            except EOFError:
+                ok, payload = False, "the worker process died (killed, or out of memory)"
+            if not ok:
+                errors.append(f"worker {index} (envs {self._slices[index].start}..{self._slices[index].stop - 1}): {payload}")
+            answers.append(payload)
+        if errors:
+            self.close()
+            raise RuntimeError("TorcsVectorEnv: " + "\n".join(errors))
+        return answers
+
+    def _read_observations(self) -> dict[str, np.ndarray]:
+        if not self.copy:
+            return self._observations
+        return {key: value.copy() for key, value in self._observations.items()}
+
+
+def _worker(pipe: Connection, first: int, count: int, env_kwargs: dict[str, Any], shared: Any) -> None:
+    """Hold envs first..first+count-1; answer each command with (ok, payload) until "close"."""
+    envs: list[TorcsEnv] = []
+    try:
+        envs = [TorcsEnv(**env_kwargs) for _ in range(count)]
+        space = envs[0].observation_space
+        pending_reset = [False] * count  # next-step autoreset: this env ended at the previous step
+        pipe.send((True, None))
+        while True:
+            command, data = pipe.recv()
+            if command == "step":
+                rewards, terminations, truncations, infos = [], [], [], []
+                for k, (env, action) in enumerate(zip(envs, data)):
+                    if pending_reset[k]:
+                        observation, info = env.reset()
+                        reward, terminated, truncated = 0.0, False, False
+                    else:
+                        observation, reward, terminated, truncated, info = env.step(action)
+                    pending_reset[k] = terminated or truncated
+                    write_to_shared_memory(space, first + k, observation, shared)
+                    rewards.append(reward)
+                    terminations.append(terminated)
+                    truncations.append(truncated)
+                    infos.append(info)
+                pipe.send((True, (rewards, terminations, truncations, infos)))
+            elif command == "reset":
+                infos = []
+                for k, (env, request) in enumerate(zip(envs, data)):
+                    if request is None:  # not in the reset mask
+                        infos.append(None)
+                        continue
+                    seed, options = request
+                    observation, info = env.reset(seed=seed, options=options)
+                    pending_reset[k] = False
+                    write_to_shared_memory(space, first + k, observation, shared)
+                    infos.append(info)
+                pipe.send((True, infos))
+            elif command == "call":
+                name, args, kwargs = data
+                values = []
+                for env in envs:
+                    attribute = getattr(env, name)
+                    values.append(attribute(*args, **kwargs) if callable(attribute) else attribute)
+                pipe.send((True, values))
+            elif command == "set_attr":
+                name, values = data
+                for env, value in zip(envs, values):
+                    setattr(env, name, value)
+                pipe.send((True, None))
+            elif command == "close":
+                break
+            else:
+                raise ValueError(f"unknown command {command!r}")
+    except KeyboardInterrupt:
+        pass  # the main process is being interrupted too; it closes us
+    except Exception:
+        try:
+            pipe.send((False, traceback.format_exc()))
+        except (BrokenPipeError, OSError):
+            pass
+    finally:
+        for env in envs:
+            env.close()
+        pipe.close()
+
