@@ -278,3 +278,19 @@ def test_fuzz_hostile_datagrams_never_crash_or_wedge_the_server():
                 state = client.step(FULL_THROTTLE)
             assert state["speedX"][0] > 10.0 and state["distRaced"][0] > start["distRaced"][0]
             assert client.restart()["distRaced"][0] < state["distRaced"][0]
+
+
+def test_race_ends_when_damage_passes_ten_thousand_as_in_torcs():
+    crash = Scenario(track="tl-street", ego=CarSpawn(s=20.0, lateral=0.0, speed=30.0), damage_factor=3.0)
+    server = ScrServer(Simulator(load_track(crash.track)), crash, port=0)
+    thread = threading.Thread(target=server.serve_race, daemon=True)
+    thread.start()
+    client = client_for(server)
+    damage = client.first_state()["damage"][0]
+    with pytest.raises(ScrShutdown):
+        for _ in range(3000):  # 60 s of full lock into the barrier, well inside the race's 120 s
+            damage = client.step(CarControl(steer=1.0, accel=1.0, gear=1))["damage"][0]
+    thread.join(timeout=5)
+    server.close()
+    assert 0 < damage <= 10_000 < server.simulator.sensors().damage  # the last state sent, then the car was out
+    assert server.stats["eliminated"] == 1 and server.simulator.time < crash.max_time

@@ -32,7 +32,7 @@ from torcs_lerobot.scr.codec import (
     parse_init,
     read_action,
 )
-from torcs_lerobot.sim import CarControl, Scenario, Simulator
+from torcs_lerobot.sim import CarControl, Scenario, ScrSensors, Simulator
 
 logger = logging.getLogger(__name__)
 
@@ -40,6 +40,7 @@ DEFAULT_TIMEOUT_US = 10_000  # the original UDP_TIMEOUT (vtorcs uses 100,000)
 MAX_DATAGRAM_BYTES = 8192  # an action or init is about 100 bytes; anything far larger is hostile
 RECEIVE_BUFFER_BYTES = 1 << 16
 POLL_INTERVAL_S = 0.2  # how often a blocked server checks for shutdown()
+MAX_DAMAGE = 10_000  # TORCS eliminates a car whose damage passes this, which ends the race for its SCR client
 
 Address = tuple[str, int]
 
@@ -127,10 +128,15 @@ class ScrServer:
         while not self._stop.is_set():
             if self.simulator.time >= self.scenario.max_time or steps == self.max_steps:
                 return False
+            sensors = self.simulator.sensors()
+            if sensors.damage > MAX_DAMAGE:
+                message = f"damage {sensors.damage:.0f} passed {MAX_DAMAGE}: the car is out"
+                self._note("eliminated", message, logging.INFO)
+                return False
             action = self._read_pending(action)
             if action.meta == 1:
                 return True
-            self._send(self._state_message())
+            self._send(self._state_message(sensors))
             reply = self._wait_for_reply()
             if self._stop.is_set():
                 break
@@ -144,8 +150,8 @@ class ScrServer:
             steps += 1
         return False
 
-    def _state_message(self) -> bytes:
-        fields = self.simulator.sensors().as_message_fields()
+    def _state_message(self, sensors: ScrSensors | None = None) -> bytes:
+        fields = (sensors or self.simulator.sensors()).as_message_fields()
         fields["poses"] = self.simulator.car_poses().ravel().tolist()
         fields["raceTime"] = [self.simulator.time]  # as our TORCS robot: lets clients skip states safely
         return encode_fields(fields)
