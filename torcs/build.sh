@@ -2,13 +2,14 @@
 # Build our SCR robot for stock TORCS 1.3.7 into a private folder; the system install stays untouched.
 #   torcs/build.sh [BUILD_DIR]   (default build/torcs)
 # Steps: system packages (apt, when root) -> TORCS headers from Debian's source package -> compile the
-# robot -> a private libdir that symlinks the system's lib/, modules/ and drivers/* and adds ours.
+# robot and the GUI start-up library (camera mode) -> a private libdir that symlinks the system's lib/,
+# modules/ and drivers/* and adds ours. Camera mode also needs Xvfb and Mesa's software OpenGL.
 set -euo pipefail
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 BUILD="$(realpath -m "${1:-$ROOT/build/torcs}")"
 SYSLIB="${TORCS_SYSTEM_LIBDIR:-/usr/lib/x86_64-linux-gnu/torcs}"
-PACKAGES="torcs torcs-data libplib-dev g++"
+PACKAGES="torcs torcs-data libplib-dev g++ xvfb libgl1-mesa-dri libgl-dev"
 ROBOT=tl_scr
 
 die() { echo "error: $*" >&2; exit 1; }
@@ -81,7 +82,10 @@ build_robot() {
   echo ">> compiling $ROBOT.so"
   g++ -O2 -std=c++17 -fPIC -shared -Wall -I"$BUILD/include" \
     "$ROOT/torcs/src/$ROBOT.cpp" -o "$lib/drivers/$ROBOT/$ROBOT.so" \
-    -L"$SYSLIB/lib" -lrobottools -ltgf -Wl,-rpath,"$SYSLIB/lib"
+    -L"$SYSLIB/lib" -lrobottools -ltgf -lGL -ldl -Wl,-rpath,"$SYSLIB/lib"
+  echo ">> compiling tl_gui.so (starts a race in GUI mode without menus, for the camera)"
+  g++ -O2 -std=c++17 -fPIC -shared -Wall -I"$BUILD/include" "$ROOT/torcs/src/tl_gui.cpp" -o "$lib/tl_gui.so" \
+    -L"$SYSLIB/lib" -lraceengine -ltgfclient -ltgf -lplibssg -Wl,-rpath,"$SYSLIB/lib"
   cp "$ROOT/torcs/$ROBOT.xml" "$lib/drivers/$ROBOT/$ROBOT.xml"
   ln -sfn "$SYSLIB/lib" "$lib/lib"
   ln -sfn "$SYSLIB/modules" "$lib/modules"

@@ -12,7 +12,13 @@
 //   TL_SCR_HOST        address to bind (default 127.0.0.1)
 //   TL_SCR_TIMEOUT_US  wait for a client reply per step; 0 = lock-step (default 10000, as SCR)
 //   TL_SCR_PLAN        scenario file written by the launcher (see read_plan); optional
+//   TL_SCR_FRAME       camera mode (TORCS in GUI mode, started by tl_gui.so): a shared-memory file
+//                      (/dev/shm) the launcher created, kFrameHeader bytes then TL_SCR_FRAME_WIDTH x
+//                      TL_SCR_FRAME_HEIGHT RGB pixels; see render_frame
+//   TL_SCR_FRAME_EVERY render a frame every n-th state sent to the client (default 1: each one)
 #include <arpa/inet.h>
+#include <dlfcn.h>
+#include <fcntl.h>
 #include <math.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -21,12 +27,16 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/prctl.h>
+#include <sys/mman.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <string>
 #include <vector>
+
+#include <GL/gl.h>
 
 #include <car.h>
 #include <raceman.h>
@@ -275,6 +285,65 @@ void drive_traffic(int index, tCarElt* car, tSituation* s) {
   drive_lane(car, r.lateral, r.speed, 0.0);
 }
 
+// ---------------------------------------------------------------- camera frames (GUI mode only)
+// The frame of a state is drawn right before the state is sent, from the very car positions the
+// state reports: we ask TORCS's graphics module (ssggraph, loaded by the race engine in GUI mode)
+// to draw the scene into the back buffer and read it back before anything swaps it. TORCS itself
+// draws nothing meanwhile (tl_gui.so puts the race engine in its no-display mode), so each frame
+// costs one render and the simulation is not paced to the wall clock.
+//
+// Shared-memory layout: uint64 state index (0 = the first state sent to the client), float64 race
+// time, then height rows of width RGB pixels, bottom row first (OpenGL's order).
+constexpr size_t kFrameHeader = 16;
+
+struct Camera {
+  bool enabled = false;
+  int width = 0, height = 0, every = 1;
+  unsigned char* shared = nullptr;  // the mapped file
+  tRmInfo* race_engine = nullptr;
+};
+
+Camera camera;
+
+void open_camera() {
+  const char* path = getenv("TL_SCR_FRAME");
+  if (path == nullptr || *path == 0) return;
+  camera.width = atoi(getenv("TL_SCR_FRAME_WIDTH") ? getenv("TL_SCR_FRAME_WIDTH") : "0");
+  camera.height = atoi(getenv("TL_SCR_FRAME_HEIGHT") ? getenv("TL_SCR_FRAME_HEIGHT") : "0");
+  const char* every = getenv("TL_SCR_FRAME_EVERY");
+  camera.every = std::max(1, every ? atoi(every) : 1);
+  const size_t size = kFrameHeader + (size_t)camera.width * camera.height * 3;
+  const int fd = open(path, O_RDWR);
+  struct stat st{};
+  if (fd < 0 || fstat(fd, &st) != 0 || (size_t)st.st_size != size || camera.width <= 0 || camera.height <= 0) {
+    fprintf(stderr, "tl_scr: TL_SCR_FRAME=%s must be an existing file of %zu bytes (%dx%d RGB + header)\n", path,
+            size, camera.width, camera.height);
+    exit(1);
+  }
+  void* mapped = mmap(nullptr, size, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
+  close(fd);
+  // The race engine's global state, exported by libraceengine: its graphics interface draws the scene.
+  tRmInfo** race_engine = (tRmInfo**)dlsym(RTLD_DEFAULT, "ReInfo");
+  if (mapped == MAP_FAILED || race_engine == nullptr || *race_engine == nullptr) {
+    fprintf(stderr, "tl_scr: camera mode needs TORCS in GUI mode (tl_gui.so) and a mappable TL_SCR_FRAME\n");
+    exit(1);
+  }
+  camera.shared = (unsigned char*)mapped;
+  camera.race_engine = *race_engine;
+  camera.enabled = true;
+}
+
+void render_frame(uint64_t state_index, double race_time) {
+  tRmInfo* re = camera.race_engine;
+  re->_reGraphicItf.refresh(re->s);
+  glReadBuffer(GL_BACK);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glPixelStorei(GL_PACK_ROW_LENGTH, 0);
+  glReadPixels(0, 0, camera.width, camera.height, GL_RGB, GL_UNSIGNED_BYTE, camera.shared + kFrameHeader);
+  memcpy(camera.shared, &state_index, sizeof(state_index));
+  memcpy(camera.shared + sizeof(state_index), &race_time, sizeof(race_time));
+}
+
 // ---------------------------------------------------------------- the SCR server (interface 0)
 struct Server {
   int fd = -1;
@@ -286,6 +355,7 @@ struct Server {
   double dist_raced = 0, last_dist = -1;
   int focus_cmd = 360;
   double focus_ready = -1e9;
+  uint64_t states_sent = 0;
   std::string message;
 };
 
@@ -487,6 +557,8 @@ void drive_ego(tCarElt* car, tSituation* s) {
     return;
   }
   build_state(car, s);
+  if (camera.enabled && server.states_sent % camera.every == 0) render_frame(server.states_sent, s->currentTime);
+  server.states_sent++;
   send_text(server.message.c_str());
   char buffer[1024];
   sockaddr_in from{};
@@ -495,6 +567,7 @@ void drive_ego(tCarElt* car, tSituation* s) {
     last_action = parse_action(buffer);
   } else if (n <= 0) {
     printf("Timeout for client answer\n");
+    fflush(stdout);
   }
   if (last_action.meta == 1) {
     send_text(kRestart);
@@ -512,6 +585,9 @@ void drive_ego(tCarElt* car, tSituation* s) {
 void shut_down() {
   if (server.identified && !server.shut_down) send_text(kShutdown);
   server.shut_down = true;
+  // In GUI mode TORCS would go on to its results menus and wait for key presses: end here instead,
+  // as the headless race engine does after a race.
+  if (camera.enabled) _exit(0);
 }
 
 // ---------------------------------------------------------------- TORCS robot interface
@@ -533,6 +609,7 @@ void new_race(int index, tCarElt* car, tSituation* s) {
   prctl(PR_SET_PDEATHSIG, SIGKILL);  // die with the launcher
   if (getppid() != server.parent) _exit(1);
   open_server();
+  open_camera();
   identify();
 }
 

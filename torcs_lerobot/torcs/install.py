@@ -12,6 +12,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from torcs_lerobot.torcs.display import xvfb_missing_reason
+
 ROBOT = "tl_scr"
 REPO_ROOT = Path(__file__).resolve().parents[2]
 BUILD_ENV = "TL_TORCS_BUILD"
@@ -41,6 +43,11 @@ class TorcsInstall:
         return self.libdir / "drivers" / ROBOT / f"{ROBOT}.so"
 
     @property
+    def gui_library(self) -> Path:
+        """Preloaded into torcs-bin in camera mode: starts the race without menus (torcs/src/tl_gui.cpp)."""
+        return self.libdir / "tl_gui.so"
+
+    @property
     def data_dir(self) -> Path:
         """Private data dir (see `torcs_lerobot.torcs.data`), created on demand."""
         return self.build_dir / "data"
@@ -55,24 +62,33 @@ def build_dir() -> Path:
     return Path(os.environ.get(BUILD_ENV, REPO_ROOT / "build" / "torcs"))
 
 
-def find_torcs() -> TorcsInstall:
-    """The TORCS install and our robot build; TorcsNotInstalled (naming `make torcs`) if incomplete."""
+def find_torcs(gui: bool = False) -> TorcsInstall:
+    """The TORCS install and our robot build (with `gui`: also what camera mode needs);
+    TorcsNotInstalled (naming the fix) if incomplete."""
     system_libdir = next((d for d in SYSTEM_LIBDIRS if (d / "torcs-bin").is_file()), None)
     if system_libdir is None:
-        raise TorcsNotInstalled(f"TORCS is not installed (no torcs-bin in {', '.join(map(str, SYSTEM_LIBDIRS))}): {FIX_HINT}")
+        searched = ", ".join(map(str, SYSTEM_LIBDIRS))
+        raise TorcsNotInstalled(f"TORCS is not installed (no torcs-bin in {searched}): {FIX_HINT}")
     if not (SYSTEM_DATA_DIR / "cars" / "car1-trb1").is_dir():
         raise TorcsNotInstalled(f"TORCS's data (torcs-data) is missing in {SYSTEM_DATA_DIR}: {FIX_HINT}")
     built = build_dir()
     install = TorcsInstall(system_libdir / "torcs-bin", system_libdir, SYSTEM_DATA_DIR, built / "lib", built)
     if not install.robot_library.is_file() or not install.robot_xml.is_file():
         raise TorcsNotInstalled(f"our TORCS robot is not built ({install.robot_library} missing): {FIX_HINT}")
+    if gui:
+        if not install.gui_library.is_file():
+            raise TorcsNotInstalled(f"our TORCS GUI start-up library is not built ({install.gui_library} missing): "
+                                    f"{FIX_HINT}")
+        missing = xvfb_missing_reason()
+        if missing:
+            raise TorcsNotInstalled(missing)
     return install
 
 
-def torcs_missing_reason() -> str | None:
-    """None when real TORCS can run here, else why not (for pytest skips)."""
+def torcs_missing_reason(gui: bool = False) -> str | None:
+    """None when real TORCS (with `gui`: its camera mode too) can run here, else why not (for pytest skips)."""
     try:
-        find_torcs()
+        find_torcs(gui)
     except TorcsNotInstalled as error:
         return str(error)
     return None

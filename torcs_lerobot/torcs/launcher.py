@@ -1,4 +1,5 @@
-"""Run stock TORCS headless (`-r race.xml`) with our robot, one process per instance.
+"""Run stock TORCS with our robot, one process per instance: headless (`-r race.xml`), or in GUI
+mode under a private Xvfb when TORCS's own camera frames are wanted (`camera=TorcsCamera()`).
 
 Each `TorcsInstance` has its own local dir (`-l`: config, race and plan files, results) and UDP port,
 so several run side by side. A supervisor thread owns the process: it relaunches TORCS when our
@@ -6,11 +7,18 @@ robot exits for a restart (`meta 1`), and TORCS dies with it. No orphan is left 
 Python side is killed: the child gets SIGKILL through PR_SET_PDEATHSIG (set both here and by the
 robot itself), runs in its own process group (killed as a whole on close), and the robot exits on
 its own when its parent process goes away.
+
+Camera mode: the supervisor thread also starts the instance's Xvfb (so it too dies with the thread,
+by PR_SET_PDEATHSIG), builds a 3D model for our own tracks with TORCS's trackgen when needed, and
+runs `torcs-bin` without `-r`, with our `tl_gui.so` preloaded: it starts the race from the race file
+without the menus (see torcs/src/tl_gui.cpp). The robot writes each frame into a shared-memory
+file (`torcs_lerobot.torcs.camera.FrameBuffer`).
 """
 
 from __future__ import annotations
 
-import ctypes
+import contextlib
+import dataclasses
 import os
 import shutil
 import signal
@@ -21,13 +29,14 @@ import threading
 from collections import deque
 from pathlib import Path
 
-from torcs_lerobot.torcs.data import ensure_data_dir
+from torcs_lerobot.torcs.camera import FrameBuffer, TorcsCamera
+from torcs_lerobot.torcs.data import ensure_data_dir, ensure_track_model
+from torcs_lerobot.torcs.display import VirtualDisplay, die_with_parent
 from torcs_lerobot.torcs.install import ROBOT, TorcsInstall, find_torcs
 from torcs_lerobot.torcs.race import RaceSetup
 
 RESTART_EXIT_CODE = 3          # our robot's exit status after answering `meta 1` with ***restart***
 READY_LINE = f"{ROBOT}: listening on"
-PR_SET_PDEATHSIG = 1
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:
@@ -37,26 +46,26 @@ def free_udp_port(host: str = "127.0.0.1") -> int:
         return probe.getsockname()[1]
 
 
-def _die_with_parent() -> None:
-    """preexec_fn: SIGKILL this child when the thread that started it goes away."""
-    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-
-
 class TorcsError(RuntimeError):
     """TORCS did not start or stopped unexpectedly; carries the end of its output."""
 
 
 class TorcsInstance:
-    """One headless TORCS racing our robot; `launch(race)` (re)starts it on `race`."""
+    """One TORCS racing our robot; `launch(race)` (re)starts it on `race`. With `camera`, TORCS runs
+    its GUI on a private display and our robot writes its frames into `frames`."""
 
     def __init__(self, install: TorcsInstall | None = None, port: int | None = None,
-                 timeout_us: int = 0, start_timeout: float = 20.0):
-        self.install = install or find_torcs()
+                 timeout_us: int = 0, start_timeout: float = 20.0, camera: TorcsCamera | None = None):
+        self.install = install or find_torcs(gui=camera is not None)
         self.port = port or free_udp_port()
         self.timeout_us = timeout_us      # the robot's wait for each reply; 0 = lock-step
         self.start_timeout = start_timeout
+        self.camera = camera
         self.local_dir = Path(tempfile.mkdtemp(prefix=f"tl-torcs-{self.port}-"))
         self.launches = 0                 # processes started so far (restarts included)
+        self.frames = FrameBuffer(self.port, camera.width, camera.height) if camera else None
+        self.display: VirtualDisplay | None = None
+        self._race: RaceSetup | None = None
         self._process: subprocess.Popen | None = None
         self._ready = threading.Event()
         self._exited = threading.Event()
@@ -72,6 +81,8 @@ class TorcsInstance:
         drivers = self.local_dir / "drivers" / ROBOT
         drivers.mkdir(parents=True)
         shutil.copy(self.install.robot_xml, drivers)
+        if self.camera is not None:
+            self.camera.write_config(self.local_dir)
 
     @property
     def pid(self) -> int | None:
@@ -81,6 +92,9 @@ class TorcsInstance:
     def launch(self, race: RaceSetup) -> None:
         """Start TORCS on `race` (stopping the current race first) and wait until our robot listens."""
         ensure_data_dir(self.install.data_dir, self.install.system_data_dir, race.track)
+        if self.camera is not None:
+            race = dataclasses.replace(race, display="normal")  # GUI mode draws only a "normal" race
+        self._race = race
         race.write(self.local_dir)
         self._ready.clear()
         if self._supervisor is None or not self._supervisor.is_alive():
@@ -107,6 +121,8 @@ class TorcsInstance:
         self._kill_process()
         if self._supervisor is not None:
             self._supervisor.join(timeout=5)
+        if self.frames is not None:
+            self.frames.close()
         shutil.rmtree(self.local_dir, ignore_errors=True)
 
     def __enter__(self) -> TorcsInstance:
@@ -116,21 +132,40 @@ class TorcsInstance:
         self.close()
 
     def _command(self) -> list[str]:
-        return [str(self.install.binary), "-l", str(self.local_dir), "-L", str(self.install.libdir),
-                "-D", str(self.install.data_dir), "-r", str(self.local_dir / "race.xml")]
+        command = [str(self.install.binary), "-l", str(self.local_dir), "-L", str(self.install.libdir),
+                   "-D", str(self.install.data_dir)]
+        return command if self.camera is not None else [*command, "-r", str(self.local_dir / "race.xml")]
 
     def _environment(self) -> dict[str, str]:
-        return {**self.install.environment(), "TL_SCR_PORT": str(self.port), "TL_SCR_HOST": "127.0.0.1",
-                "TL_SCR_TIMEOUT_US": str(self.timeout_us), "TL_SCR_PLAN": str(self.local_dir / "plan.txt")}
+        environment = {**self.install.environment(), "TL_SCR_PORT": str(self.port), "TL_SCR_HOST": "127.0.0.1",
+                       "TL_SCR_TIMEOUT_US": str(self.timeout_us), "TL_SCR_PLAN": str(self.local_dir / "plan.txt")}
+        if self.camera is not None:
+            environment.update(self._display_environment(), LD_PRELOAD=str(self.install.gui_library),
+                               TL_GUI_RACE=str(self.local_dir / "race.xml"), TL_SCR_FRAME=str(self.frames.path),
+                               TL_SCR_FRAME_WIDTH=str(self.camera.width), TL_SCR_FRAME_HEIGHT=str(self.camera.height),
+                               TL_SCR_FRAME_EVERY=str(self.camera.every))
+        return environment
+
+    def _display_environment(self) -> dict[str, str]:
+        return {**self.install.environment(), "DISPLAY": self.display.name, "LIBGL_ALWAYS_SOFTWARE": "1"}
+
+    def _prepare_gui(self) -> None:
+        """Camera mode, in the supervisor thread: the display (once) and the track's 3D model."""
+        if self.display is None or self.display.pid is None:
+            self.display = VirtualDisplay(self.camera.width, self.camera.height)
+        ensure_track_model(self.install.data_dir, self._race.track, self.install.system_libdir / "trackgen-bin",
+                           self.install.system_libdir, self._display_environment())
 
     def _supervise(self) -> None:
         """Run TORCS; relaunch after a restart or a new race; end on close or any other exit."""
         try:
             while not self._closing:
+                if self.camera is not None:
+                    self._prepare_gui()
                 process = subprocess.Popen(
                     self._command(), cwd=self.install.data_dir, env=self._environment(), stdin=subprocess.DEVNULL,
                     stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, errors="replace",
-                    preexec_fn=_die_with_parent, start_new_session=True,
+                    preexec_fn=die_with_parent, start_new_session=True,
                 )
                 self._process = process
                 self.launches += 1
@@ -146,14 +181,17 @@ class TorcsInstance:
                 if not relaunch:
                     self._output.append(f"[torcs exited with status {code}]")
                     break
+        except Exception as error:  # noqa: BLE001 - Xvfb or trackgen: reported through wait_ready
+            self._output.append(f"[{type(error).__name__}: {error}]")
         finally:
+            if self.display is not None:
+                self.display.close()
+                self.display = None
             self._exited.set()
             self._ready.set()  # wake waiters; they see _exited
 
     def _kill_process(self) -> None:
         process = self._process
         if process is not None and process.poll() is None:
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(process.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass

@@ -80,20 +80,24 @@ class RaceSetup:
     damage_factor: float = 1.0
     torcs_robots: tuple[tuple[str, int], ...] = ()  # TORCS's own robots behind ours: (module, idx)
     name: str = "tl-race"
+    display: str = "results only"   # "normal" in GUI mode: TORCS loads the cars' 3D models only then
 
     def race_xml(self) -> str:
         grid = self.grid
         drivers = [(ROBOT, i) if i < MAX_OUR_CARS else self.torcs_robots[i - MAX_OUR_CARS] for i in grid.order]
         driver_sections = "".join(
-            f'<section name="{n}"><attnum name="idx" val="{idx}"/><attstr name="module" val={quoteattr(module)}/></section>'
+            f'<section name="{n}"><attnum name="idx" val="{idx}"/>'
+            f'<attstr name="module" val={quoteattr(module)}/></section>'
             for n, (module, idx) in enumerate(drivers, start=1)
         )
         return f"""<?xml version="1.0" encoding="UTF-8"?>
 <!DOCTYPE params SYSTEM "params.dtd">
 <params name={quoteattr(self.name)} type="param" mode="mw">
-  <section name="Header"><attstr name="name" val={quoteattr(self.name)}/><attstr name="description" val="torcs-lerobot"/><attnum name="priority" val="10"/></section>
+  <section name="Header"><attstr name="name" val={quoteattr(self.name)}/>
+    <attstr name="description" val="torcs-lerobot"/><attnum name="priority" val="10"/></section>
   <section name="Tracks"><attnum name="maximum number" val="1"/>
-    <section name="1"><attstr name="name" val={quoteattr(self.track.name)}/><attstr name="category" val={quoteattr(self.track.category)}/></section>
+    <section name="1"><attstr name="name" val={quoteattr(self.track.name)}/>
+      <attstr name="category" val={quoteattr(self.track.category)}/></section>
   </section>
   <section name="Races"><section name="1"><attstr name="name" val="Quick Race"/></section></section>
   <section name="Quick Race">
@@ -102,7 +106,7 @@ class RaceSetup:
     <attstr name="starting order" val="drivers list"/>
     <attstr name="restart" val="no"/>
     <attnum name="laps" val="{self.laps}"/>
-    <attstr name="display mode" val="results only"/>
+    <attstr name="display mode" val={quoteattr(self.display)}/>
     <attnum name="fuel consumption factor" val="{self.fuel_factor:.6g}"/>
     <attnum name="damage factor" val="{self.damage_factor:.6g}"/>
     <section name="Starting Grid">
@@ -143,7 +147,8 @@ def _nan(value: float | None) -> float:
 def scenario_cars(scenario: Scenario, length: float) -> list[CarStart]:
     """Ego (interface 0) and opponents (1..) with their s unwrapped around the ego's."""
     if len(scenario.opponents) >= MAX_OUR_CARS:
-        raise ValueError(f"scenario has {len(scenario.opponents)} opponents; our TORCS robot drives at most {MAX_OUR_CARS - 1}")
+        raise ValueError(f"scenario has {len(scenario.opponents)} opponents; "
+                         f"our TORCS robot drives at most {MAX_OUR_CARS - 1}")
     ego = scenario.ego
     cars = [CarStart(0, ego.s, ego.lateral, ego.speed)]
     for index, plan in enumerate(scenario.opponents, start=1):

@@ -6,6 +6,12 @@ starting grid and our rolling start approximate the spawn), starts a fresh headl
 mean the same as on any SCR server, except `time`: TORCS's own race clock (our robot's `raceTime`
 field) since the reset. Poses come from our robot's `poses` field, so the camera renders real TORCS
 states.
+
+`camera="torcs"`: TORCS runs its GUI on a private Xvfb and each view carries TORCS's own frame of
+that very state (`DrivingView.frame`, RGB uint8, the `TorcsCamera` crop: 176x320 by default; the env
+scales it to its image size). The frame is drawn by our robot right before it sends the state, so
+frame and poses belong together. With `TorcsCamera(every=n)` only every n-th control step since
+the reset has a frame (the others: `frame=None`).
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from torcs_lerobot.envs.backends.scr import ScrBackend
 from torcs_lerobot.scr.client import ScrError, ScrShutdown
 from torcs_lerobot.sim import CarControl, Scenario
 from torcs_lerobot.sim.sensors import SNAKEOIL_ANGLES
-from torcs_lerobot.torcs import TorcsError, TorcsInstance, find_torcs, race_for_scenario, race_track
+from torcs_lerobot.torcs import TorcsCamera, TorcsError, TorcsInstance, race_for_scenario, race_track
 from torcs_lerobot.tracks import TrackGeometry, load_track
 
 
@@ -31,15 +37,24 @@ class TorcsBackend:
         track_angles: Sequence[float] = tuple(SNAKEOIL_ANGLES),
         torcs_robots: Sequence[tuple[str, int]] = (),
         reply_timeout_us: int = 0,
+        camera: str = "ours",
+        torcs_camera: TorcsCamera | None = None,
     ) -> None:
         """`port`: UDP port of our robot (a free one by default); `torcs_robots`: TORCS's own robots
         to add behind our cars, e.g. (("berniw", 1),); `reply_timeout_us`: how long TORCS waits for
-        each action (0 = lock-step, the default; SCR's original is 10,000)."""
-        self.instance = TorcsInstance(find_torcs(), port=port, timeout_us=reply_timeout_us)
+        each action (0 = lock-step, the default; SCR's original is 10,000); `camera`: "torcs" for
+        TORCS's own frames (`torcs_camera` sets window, crop and rate), "ours" for none."""
+        if camera not in ("ours", "torcs"):
+            raise ValueError(f"unknown camera {camera!r}: choose 'ours' (frames drawn by the env) or 'torcs'")
+        if camera == "torcs" and reply_timeout_us != 0:
+            raise ValueError("camera='torcs' needs lock-step (reply_timeout_us=0): a frame is read while TORCS waits")
+        self.camera = (torcs_camera or TorcsCamera()) if camera == "torcs" else None
+        self.instance = TorcsInstance(port=port, timeout_us=reply_timeout_us, camera=self.camera)
         self.timeout = timeout
         self.track_angles = tuple(track_angles)
         self.torcs_robots = tuple(torcs_robots)
         self._scr: ScrBackend | None = None
+        self._steps = 0  # control steps since the reset: the robot's index of the state it sends
 
     @property
     def port(self) -> int:
@@ -58,12 +73,21 @@ class TorcsBackend:
             self._scr.close()
         self.instance.launch(race)
         self._scr = ScrBackend(track, port=self.port, timeout=self.timeout, track_angles=self.track_angles)
-        return self._checked(self._scr.reset, scenario, seed)
+        self._steps = 0
+        return self._with_frame(self._checked(self._scr.reset, scenario, seed))
 
     def step(self, control: CarControl) -> DrivingView:
         if self._scr is None:
             raise RuntimeError("call reset(scenario) before step()")
-        return self._checked(self._scr.step, control)
+        view = self._checked(self._scr.step, control)
+        self._steps += 1
+        return self._with_frame(view)
+
+    def _with_frame(self, view: DrivingView) -> DrivingView:
+        """Attach TORCS's frame of this state (lock-step: the robot waits for our reply meanwhile)."""
+        if self.camera is not None and self._steps % self.camera.every == 0:
+            view.frame = self.instance.frames.read(self._steps, self.camera.crop_top)
+        return view
 
     def _checked(self, call, *args):
         """Run an ScrBackend call; if TORCS itself died meanwhile, say so with its last output."""
