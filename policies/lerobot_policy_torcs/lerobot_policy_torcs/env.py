@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from torcs_lerobot.envs import ENV_ID
@@ -58,6 +59,14 @@ class TorcsEnvConfig(EnvConfig):
     @property
     def gym_id(self) -> str:
         return ENV_ID
+
+    def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
+        """LeRobot's vector envs, with an integer `render_fps` (PyAV's video writer rejects a float)."""
+        envs = super().create_envs(n_envs, use_async_envs)
+        for vector_envs in envs.values():
+            for vec in vector_envs.values():
+                vec.metadata = {**vec.metadata, "render_fps": self.fps}
+        return envs
 
     @property
     def gym_kwargs(self) -> dict:

@@ -1,0 +1,287 @@
+"""The policy types on batches of a recorded pass_left + pass_right dataset: what reaches the model,
+gradients, learning on a fixed batch, save/load, action bounds, and the online-loop API."""
+
+from __future__ import annotations
+
+import logging
+import urllib.error
+
+import lerobot_policy_torcs
+import pytest
+import torch
+from _policy_fixtures import MERGED_REPO, pass_datasets  # noqa: F401  (session fixture)
+from lerobot_policy_torcs.common.config import ACTION_KEY, FEATURES_KEY, IMAGE_KEY, SENSORS_KEY, STATE_KEY
+
+TYPES = lerobot_policy_torcs.POLICY_TYPES
+ADVERSARIAL = ("gail", "infogail", "causal_infogail")
+LATENT = ("infogail", "causal_infogail")
+# Keys every LeRobot transition carries back into the batch, with their empty defaults.
+TRANSITION_DEFAULTS = {"next.reward": 0.0, "next.done": False, "next.truncated": False, "info": {}}
+
+
+@pytest.fixture(scope="module")
+def dataset(pass_datasets):  # noqa: F811
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset(MERGED_REPO, root=pass_datasets["merged"], video_backend="pyav")
+
+
+@pytest.fixture(scope="module")
+def raw_batch(dataset):
+    """16 frames drawn from both datasets: both latent labels and both task texts are present."""
+    indices = list(range(0, len(dataset), len(dataset) // 16))[:16]
+    items = [dataset[i] for i in indices]
+    batch = {key: torch.stack([item[key] for item in items]) for key in items[0] if key != "task"}
+    batch["task"] = [item["task"] for item in items]
+    assert set(batch["latent_label"].flatten().tolist()) == {0, 1}
+    return batch
+
+
+def build(policy_type: str, dataset, **overrides):
+    from lerobot.policies.factory import make_policy, make_policy_config, make_pre_post_processors
+
+    torch.manual_seed(0)
+    config = make_policy_config(policy_type, device="cpu", push_to_hub=False, **overrides)
+    policy = make_policy(config, ds_meta=dataset.meta)
+    preprocessor, postprocessor = make_pre_post_processors(config, dataset_stats=dataset.meta.stats)
+    return policy, preprocessor, postprocessor
+
+
+def clone(batch: dict) -> dict:
+    return {k: (v.clone() if isinstance(v, torch.Tensor) else list(v)) for k, v in batch.items()}
+
+
+@pytest.mark.parametrize("policy_type", TYPES)
+def test_only_declared_inputs_reach_the_model(policy_type, dataset, raw_batch):
+    policy, preprocessor, _ = build(policy_type, dataset)
+    batch = preprocessor(clone(raw_batch))
+    declared = set(policy.config.input_features)
+    assert declared == ({SENSORS_KEY} if policy_type == "ddpg" else {IMAGE_KEY, STATE_KEY})
+    assert "latent_label" not in batch and "task" not in batch and "task_index" not in batch
+    assert set(batch) - set(TRANSITION_DEFAULTS) == declared | {ACTION_KEY}, sorted(batch)
+    for key, default in TRANSITION_DEFAULTS.items():
+        assert batch[key] == default
+    texts = set(raw_batch["task"])
+    assert not any(isinstance(v, (str, list)) and (set(v) & texts if isinstance(v, list) else v in texts)
+                   for v in batch.values())
+    assert torch.equal(batch[ACTION_KEY], raw_batch[ACTION_KEY])  # actions stay in physical units
+
+
+@pytest.mark.parametrize("policy_type", TYPES)
+def test_gradients_reach_the_actor_and_the_loss_falls(policy_type, dataset, raw_batch):
+    policy, preprocessor, _ = build(policy_type, dataset)
+    batch = preprocessor(clone(raw_batch))
+    policy.train()
+    loss, info = policy.forward(batch)
+    loss.backward()
+    params = list(policy.get_optim_params())
+    assert params and all(p.grad is not None and torch.isfinite(p.grad).all() for p in params if p.requires_grad
+                          and p is not getattr(policy, "log_std", None))
+    optimizer = torch.optim.Adam(params, lr=1e-3)
+    first = loss.item()
+    for _ in range(30):
+        optimizer.zero_grad()
+        loss, _ = policy.forward(batch)
+        loss.backward()
+        optimizer.step()
+    assert float(loss) < 0.5 * first, (first, float(loss))
+
+
+def comparable_outputs(policy, batch) -> dict[str, torch.Tensor]:
+    """Every output of the type's API on `batch` with a fixed code."""
+    latent = torch.eye(2)[torch.arange(len(batch[ACTION_KEY])) % 2] if policy.name in LATENT else None
+    if policy.name == "ddpg":
+        return {"actor": policy.actor(batch), "q": policy.q_value(batch, batch[ACTION_KEY]),
+                "target_q": policy.target_q_value(batch, batch[ACTION_KEY])}
+    out = {"action": policy.select_action(batch, latent)}
+    if policy.name in ADVERSARIAL:
+        out |= {"log_prob": policy.log_prob(batch, latent, batch[ACTION_KEY]), "value": policy.value(batch, latent),
+                "critic": policy.critic_score(batch, batch[ACTION_KEY])}
+    if policy.name in LATENT:
+        out["posterior"] = policy.posterior_logits(batch, batch[ACTION_KEY], latent)
+    return out
+
+
+@pytest.mark.parametrize("policy_type", TYPES)
+def test_save_and_load_round_trip_bit_identically(policy_type, dataset, raw_batch, tmp_path):
+    policy, preprocessor, _ = build(policy_type, dataset)
+    batch = preprocessor(clone(raw_batch))
+    policy.eval()
+    policy.save_pretrained(tmp_path / "a")
+    loaded = type(policy).from_pretrained(tmp_path / "a")
+    assert loaded.config == policy.config
+    reference, state = policy.state_dict(), loaded.state_dict()
+    assert reference.keys() == state.keys() and all(torch.equal(reference[k], state[k]) for k in reference)
+    with torch.no_grad():
+        expected, got = comparable_outputs(policy, batch), comparable_outputs(loaded, batch)
+    assert all(torch.equal(expected[k], got[k]) for k in expected)
+    loaded.save_pretrained(tmp_path / "b")
+    for name in ("model.safetensors", "config.json"):
+        assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+@pytest.mark.parametrize(("policy_type", "overrides"),
+                         [(t, {}) for t in TYPES] + [("gail", {"stochastic_actions": True})])
+def test_select_action_shapes_and_bounds(policy_type, overrides, dataset, raw_batch):
+    policy, preprocessor, postprocessor = build(policy_type, dataset, **overrides)
+    batch = preprocessor(clone(raw_batch))
+    policy.eval()
+    policy.reset()
+    action = postprocessor(policy.select_action(batch))
+    assert action.shape == (16, 3) and action.dtype == torch.float32
+    assert (action[:, 0].abs() <= 1).all() and ((action[:, 1:] >= 0) & (action[:, 1:] <= 1)).all()
+    if policy_type in LATENT:
+        code = policy.current_latent
+        assert code.shape[1] == 2 and torch.equal(code.sum(1), torch.ones(len(code)))
+
+
+@pytest.mark.parametrize("policy_type", ADVERSARIAL)
+def test_adversarial_api(policy_type, dataset, raw_batch):
+    policy, preprocessor, _ = build(policy_type, dataset, gradient_penalty=10.0)
+    batch = preprocessor(clone(raw_batch))
+    n = len(batch[ACTION_KEY])
+    latent = policy.sample_latent(n)
+    if policy_type == "gail":
+        assert latent is None and policy.posterior_parameters() == []
+        with pytest.raises(ValueError, match="no latent code"):
+            policy.posterior_logits(batch, batch[ACTION_KEY])
+    else:
+        assert latent.shape == (n, 2) and torch.equal(latent.sum(1), torch.ones(n))
+    dist = policy.action_distribution(batch, latent)
+    assert dist.sample().shape == (n, 3)
+    for value in (policy.log_prob(batch, latent, batch[ACTION_KEY]), policy.entropy(batch, latent),
+                  policy.value(batch, latent), policy.critic_score(batch, batch[ACTION_KEY])):
+        assert value.shape == (n,) and torch.isfinite(value).all()
+    fake = {**batch, ACTION_KEY: dist.sample()}
+    loss, info = policy.critic_loss(batch, fake)
+    loss.backward()
+    assert info["gradient_penalty"] > 0 and all(p.grad is not None for p in policy.critic_parameters())
+    groups = [policy.actor_parameters(), policy.value_parameters(), policy.critic_parameters(),
+              policy.posterior_parameters()]
+    ids = [{id(p) for p in g} for g in groups]
+    assert all(not (a & b) for i, a in enumerate(ids) for b in ids[i + 1:])  # disjoint groups
+
+
+def test_weight_clipping_and_critic_learns_to_separate(dataset, raw_batch):
+    policy, preprocessor, _ = build("gail", dataset, critic_clip=0.05)
+    batch = preprocessor(clone(raw_batch))
+    fake = {**batch, ACTION_KEY: torch.rand_like(batch[ACTION_KEY])}
+    optimizer = torch.optim.RMSprop(policy.critic_parameters(), lr=1e-3)
+    for _ in range(25):
+        optimizer.zero_grad()
+        loss, info = policy.critic_loss(batch, fake)
+        loss.backward()
+        optimizer.step()
+        policy.clip_critic_weights()
+    assert max(p.abs().max() for p in policy.critic_parameters()) <= 0.05
+    assert info["wasserstein"] > 0  # expert pairs score higher than random actions
+
+
+def test_infogail_posterior_learns_the_codes_and_the_latent_is_fixed_for_eval(dataset, raw_batch):
+    policy, preprocessor, _ = build("infogail", dataset, latent_code=1)
+    batch = preprocessor(clone(raw_batch))
+    codes = torch.eye(2)[raw_batch["latent_label"].flatten()]  # a stand-in code per frame, for the test only
+    optimizer = torch.optim.Adam(policy.posterior_parameters(), lr=1e-3)
+    first = float(policy.posterior_loss(batch, batch[ACTION_KEY], codes))
+    for _ in range(30):
+        optimizer.zero_grad()
+        loss = policy.posterior_loss(batch, batch[ACTION_KEY], codes)
+        loss.backward()
+        optimizer.step()
+    assert float(loss) < 0.5 * first
+    policy.reset(batch_size=3)
+    assert torch.equal(policy.current_latent, torch.tensor([[0.0, 1.0]] * 3))
+
+
+def test_causal_vae_pretraining_falls_and_codes_are_chosen_online(dataset):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    policy, preprocessor, _ = build("causal_infogail", dataset)
+    sequences = LeRobotDataset(MERGED_REPO, root=dataset.root, video_backend="pyav",
+                               delta_timestamps={k: [0.0, 0.1, 0.2, 0.3] for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)})
+    items = [sequences[i] for i in (5, 70, 130, 200)]
+    raw = {k: torch.stack([item[k] for item in items]) for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)}
+    b, t = raw[ACTION_KEY].shape[:2]
+    flat = preprocessor({k: v.flatten(0, 1) for k, v in raw.items()})
+    sequence = {k: flat[k].unflatten(0, (b, t)) for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)}
+    assert policy.gumbel_temperature(0) == pytest.approx(5.0) and policy.gumbel_temperature(10**6) == pytest.approx(0.1)
+    optimizer = torch.optim.Adam(policy.vae_parameters(), lr=1e-3)
+    losses = []
+    for step in range(30):
+        optimizer.zero_grad()
+        loss, info = policy.vae_loss(sequence, policy.gumbel_temperature(step * 50))
+        loss.backward()
+        optimizer.step()
+        losses.append(float(loss))
+    assert losses[-1] < losses[0] - 0.5 and set(info) == {"reconstruction", "kl"}
+    step = {k: v[:, 0] for k, v in sequence.items()}
+    policy.reset()
+    assert policy.current_latent is None
+    policy.select_action(step)
+    first = policy.current_latent
+    assert first.shape == (b, 2) and torch.equal(first.sum(1), torch.ones(b))
+    assert torch.equal(policy.choose_latent(step, first).sum(1), torch.ones(b))
+
+
+def test_ddpg_reads_the_29_variables_by_name_and_updates_targets(dataset, raw_batch):
+    from torcs_lerobot.sim import SCR_VECTOR_NAMES
+
+    policy, preprocessor, _ = build("ddpg", dataset)
+    assert len(policy.config.state_variables) == 29
+    sensors = torch.zeros(1, len(SCR_VECTOR_NAMES))
+    sensors[0, SCR_VECTOR_NAMES.index("rpm")] = 5000.0
+    sensors[0, SCR_VECTOR_NAMES.index("opponents_3")] = 123.0  # not a DDPG variable
+    state = policy.state({SENSORS_KEY: sensors})
+    assert state.shape == (1, 29) and state[0, -1] == 0.5 and state[0, :-1].abs().sum() == 0
+    batch = preprocessor(clone(raw_batch))
+    reward, done = torch.ones(16), torch.zeros(16)
+    optimizer = torch.optim.Adam(policy.critic_parameters(), lr=1e-3)
+    for _ in range(5):
+        optimizer.zero_grad()
+        policy.td_loss(batch, batch[ACTION_KEY], reward, batch, done).backward()
+        optimizer.step()
+    before = [p.clone() for p in policy.critic_target.parameters()]
+    policy.soft_update_targets(tau=0.5)
+    for old, new, net in zip(before, policy.critic_target.parameters(), policy.critic_net.parameters(), strict=True):
+        assert torch.allclose(new, 0.5 * old + 0.5 * net)
+    policy.actor_loss(batch).backward()
+    assert all(p.grad is not None for p in policy.actor_parameters())
+
+
+def test_resnet50_is_cut_after_res4():
+    from lerobot_policy_torcs.common.encoders import ResNet50Res4
+
+    encoder = ResNet50Res4(weights=None)
+    features = encoder(torch.zeros(1, 3, 110, 200))
+    assert features.shape == (1, 1024, 7, 13)  # Keras activation_40 for a 110x200 frame
+    assert not any(p.requires_grad for p in encoder.parameters()) and not encoder.train().training
+
+
+def test_resnet50_weights_unavailable_uses_the_configured_fallback(dataset, monkeypatch, caplog):
+    from torchvision.models import ResNet50_Weights
+
+    def offline(self, *args, **kwargs):
+        raise urllib.error.URLError("Name or service not known")
+
+    monkeypatch.setattr(type(ResNet50_Weights.IMAGENET1K_V1), "get_state_dict", offline)
+    with caplog.at_level(logging.WARNING):
+        policy, _, _ = build("torcs_bc", dataset, encoder="resnet50")
+    assert policy.config.encoder == "cnn" and policy.frozen_encoder is None
+    lines = [r.getMessage() for r in caplog.records if "ResNet-50" in r.getMessage()]
+    assert len(lines) == 1 and "using the cnn fallback" in lines[0]
+
+
+def test_frozen_features_cache_per_dataset(dataset, raw_batch, tmp_path):
+    from lerobot_policy_torcs.common.feature_cache import FeatureCache, build_feature_cache
+
+    policy, preprocessor, _ = build("infogail", dataset, encoder="resnet50", encoder_weights=None)
+    path = build_feature_cache(policy, preprocessor, dataset, tmp_path / "features.safetensors", batch_size=64)
+    cache = FeatureCache(path)
+    assert len(cache) == len(dataset)
+    batch = preprocessor(clone(raw_batch))
+    cached = {**batch, FEATURES_KEY: cache.lookup(raw_batch["index"])}
+    latent = policy.sample_latent(16)
+    with torch.no_grad():
+        assert torch.allclose(policy.mean_action(cached, latent), policy.mean_action(batch, latent), atol=1e-3)
+    with pytest.raises(KeyError, match="not in the feature cache"):
+        cache.lookup(torch.tensor([10**6]))
