@@ -94,7 +94,7 @@ def test_pass_left_frames_show_the_car_ahead_and_follow_the_poses():
 
 
 def test_two_camera_instances_run_on_their_own_displays():
-    backends = [make_backend("torcs", camera="torcs", torcs_camera=TorcsCamera(every=2)) for _ in range(2)]
+    backends = [make_backend("torcs", camera="torcs", frame_every=2) for _ in range(2)]
     try:
         scenario = make_scenario("pass_left", 1)
         views = [backend.reset(scenario, 1) for backend in backends]

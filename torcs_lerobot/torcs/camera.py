@@ -1,11 +1,12 @@
 """TORCS's own camera frames: the window and view settings, and the shared-memory frame buffer.
 
 In camera mode TORCS runs its GUI (under a private Xvfb) in a `width` x `height` window showing the
-ego car's driver's-eye view with every overlay turned off (local config files `screen.xml`,
-`graph.xml`, `sound.xml`). Our robot draws the frame of each state it sends and copies it into a
-shared-memory file (`/dev/shm/tl-torcs-<port>-<pid>.frame`): 16 header bytes (uint64 index of the
-state since the hand-over, float64 race time), then the RGB rows bottom-up. A 320x240 frame is 230 KB:
-a file read is far cheaper than pushing that through UDP text (vtorcs's `img` field).
+ego car's road view from its bonnet (the car itself not drawn, as in ours) with every overlay turned
+off (local config files `screen.xml`, `graph.xml`, `sound.xml`). Our robot draws the frame of each
+state it sends and copies it into a shared-memory file (`/dev/shm/tl-torcs-<port>-<pid>.frame`): 16
+header bytes (uint64 index of the state since the hand-over, float64 race time), then the RGB rows
+bottom-up. A 320x240 frame is 230 KB: a file read is far cheaper than pushing that through UDP text
+(vtorcs's `img` field).
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ class TorcsCamera:
 
     The defaults are InfoGAIL's (Li, Song, Ermon 2017): 320x240 frames, of which the part below the
     top 40 of 150 rows (at 200x150) is kept: rows 64..240, 176x320, the 110x200 crop's aspect ratio.
-    `every`: render every n-th control step only (the env's control steps per observation).
+    `every`: render every n-th control step only (TorcsBackend sets it from its `frame_every`).
     """
 
     width: int = 320

@@ -10,13 +10,14 @@ states.
 `camera="torcs"`: TORCS runs its GUI on a private Xvfb and each view carries TORCS's own frame of
 that very state (`DrivingView.frame`, RGB uint8, the `TorcsCamera` crop: 176x320 by default; the env
 scales it to its image size). The frame is drawn by our robot right before it sends the state, so
-frame and poses belong together. With `TorcsCamera(every=n)` only every n-th control step since
-the reset has a frame (the others: `frame=None`).
+frame and poses belong together. With `frame_every=n` only every n-th control step since the
+reset has a frame (the others: `frame=None`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import replace
 
 from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.envs.backends.scr import ScrBackend
@@ -38,17 +39,20 @@ class TorcsBackend:
         torcs_robots: Sequence[tuple[str, int]] = (),
         reply_timeout_us: int = 0,
         camera: str = "ours",
+        frame_every: int = 1,
         torcs_camera: TorcsCamera | None = None,
     ) -> None:
         """`port`: UDP port of our robot (a free one by default); `torcs_robots`: TORCS's own robots
         to add behind our cars, e.g. (("berniw", 1),); `reply_timeout_us`: how long TORCS waits for
         each action (0 = lock-step, the default; SCR's original is 10,000); `camera`: "torcs" for
-        TORCS's own frames (`torcs_camera` sets window, crop and rate), "ours" for none."""
+        TORCS's own frames, "ours" for none; `frame_every`: draw a frame every n-th control step only
+        (give the env's control steps per observation: each frame costs a software-GL render);
+        `torcs_camera`: TORCS's window, crop and field of view."""
         if camera not in ("ours", "torcs"):
             raise ValueError(f"unknown camera {camera!r}: choose 'ours' (frames drawn by the env) or 'torcs'")
         if camera == "torcs" and reply_timeout_us != 0:
             raise ValueError("camera='torcs' needs lock-step (reply_timeout_us=0): a frame is read while TORCS waits")
-        self.camera = (torcs_camera or TorcsCamera()) if camera == "torcs" else None
+        self.camera = replace(torcs_camera or TorcsCamera(), every=frame_every) if camera == "torcs" else None
         self.instance = TorcsInstance(port=port, timeout_us=reply_timeout_us, camera=self.camera)
         self.timeout = timeout
         self.track_angles = tuple(track_angles)
