@@ -2,8 +2,9 @@
 # `make torcs`: as root apt-installs torcs, torcs-data, libplib-dev, g++ and, for TORCS's own camera
 # frames, xvfb, libgl1-mesa-dri (software OpenGL) and libgl-dev; fetches TORCS's headers
 # from Debian's source package into build/torcs/include (private apt sources: the system's apt and
-# TORCS config stay untouched); compiles torcs/src/tl_scr.cpp into build/torcs/lib/drivers/tl_scr/,
-# and torcs/src/tl_gui.cpp into build/torcs/lib/tl_gui.so, next to links to the system's TORCS modules. Missing pieces stop it with the command that fixes them.
+# TORCS config stay untouched); compiles torcs/src/tl_scr.cpp into build/torcs/lib/drivers/tl_scr/
+# and torcs/src/tl_gui.cpp into build/torcs/lib/tl_gui.so, next to links to the system's TORCS
+# modules. Missing pieces stop it with the command that fixes them.
 TORCS_BUILD ?= build/torcs
 TORCS_ROBOT := $(TORCS_BUILD)/lib/drivers/tl_scr/tl_scr.so
 TORCS_GUI := $(TORCS_BUILD)/lib/tl_gui.so

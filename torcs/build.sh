@@ -85,7 +85,7 @@ build_robot() {
     -L"$SYSLIB/lib" -lrobottools -ltgf -lGL -ldl -Wl,-rpath,"$SYSLIB/lib"
   echo ">> compiling tl_gui.so (starts a race in GUI mode without menus, for the camera)"
   g++ -O2 -std=c++17 -fPIC -shared -Wall -I"$BUILD/include" "$ROOT/torcs/src/tl_gui.cpp" -o "$lib/tl_gui.so" \
-    -L"$SYSLIB/lib" -lraceengine -ltgfclient -ltgf -lplibssg -Wl,-rpath,"$SYSLIB/lib"
+    -L"$SYSLIB/lib" -lraceengine -ltgfclient -ltgf -lplibssg -lglut -Wl,-rpath,"$SYSLIB/lib"
   cp "$ROOT/torcs/$ROBOT.xml" "$lib/drivers/$ROBOT/$ROBOT.xml"
   ln -sfn "$SYSLIB/lib" "$lib/lib"
   ln -sfn "$SYSLIB/modules" "$lib/modules"
