@@ -257,7 +257,7 @@ def test_resnet50_is_cut_after_res4():
     assert not any(p.requires_grad for p in encoder.parameters()) and not encoder.train().training
 
 
-def test_resnet50_weights_unavailable_uses_the_configured_fallback(dataset, monkeypatch, caplog):
+def test_resnet50_weights_unavailable_uses_the_configured_fallback(dataset, monkeypatch, caplog, tmp_path):
     from torchvision.models import ResNet50_Weights
 
     def offline(self, *args, **kwargs):
@@ -269,6 +269,14 @@ def test_resnet50_weights_unavailable_uses_the_configured_fallback(dataset, monk
     assert policy.config.encoder == "cnn" and policy.frozen_encoder is None
     lines = [r.getMessage() for r in caplog.records if "ResNet-50" in r.getMessage()]
     assert len(lines) == 1 and "using the cnn fallback" in lines[0]
+    # A resnet50 checkpoint holds its frozen weights: loading it fetches nothing.
+    resnet, _, _ = build("torcs_bc", dataset, encoder="resnet50", encoder_weights=None)
+    resnet.config.encoder_weights = "IMAGENET1K_V1"
+    resnet.save_pretrained(tmp_path)
+    loaded = type(resnet).from_pretrained(tmp_path)
+    assert loaded.config.encoder == "resnet50" and loaded.config.encoder_weights == "IMAGENET1K_V1"
+    expected, got = resnet.state_dict(), loaded.state_dict()
+    assert expected.keys() == got.keys() and all(torch.equal(expected[k], got[k]) for k in expected)
 
 
 def test_frozen_features_cache_per_dataset(dataset, raw_batch, tmp_path):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from lerobot.configs import PreTrainedConfig
 from torch import Tensor, nn
 
 from lerobot_policy_torcs.common.config import (
@@ -21,6 +22,8 @@ from lerobot_policy_torcs.common.config import (
 )
 from lerobot_policy_torcs.common.encoders import SmallCNN, make_frozen_encoder
 from lerobot_policy_torcs.common.networks import SquashedHead, Trunk, init_small_, output_shape
+
+HUB_KWARGS = ("force_download", "resume_download", "proxies", "token", "cache_dir", "local_files_only", "revision")
 
 
 def make_trunk(config: VisualPolicyConfig, frozen: nn.Module | None, out_dim: int) -> Trunk:
@@ -49,6 +52,20 @@ class LatentActorMixin:
         self.actor = make_trunk(self.config, self.frozen_encoder, ACTION_DIM)
         self.squash = SquashedHead()
         self.current_latent = None
+
+    @classmethod
+    def from_pretrained(cls, pretrained_name_or_path, *, config: VisualPolicyConfig | None = None, **kwargs):
+        """The checkpoint holds the frozen encoder's weights: build it untrained (no download, works
+        offline) and let the checkpoint fill it in; the config keeps its weights name."""
+        if config is None:
+            hub = {k: kwargs[k] for k in HUB_KWARGS if k in kwargs}
+            config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub)
+        weights, config.encoder_weights = config.encoder_weights, None
+        try:
+            policy = super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)
+        finally:
+            config.encoder_weights = weights
+        return policy
 
     # -- inputs ---------------------------------------------------------------------------------
     def visual_input(self, batch: dict[str, Tensor]) -> Tensor:
