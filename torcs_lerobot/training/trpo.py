@@ -75,12 +75,15 @@ def trpo_step(
     surrogate: Callable[[], torch.Tensor],
     kl: Callable[[], torch.Tensor],
     config: TrpoConfig,
+    fisher_kl: Callable[[], torch.Tensor] | None = None,
 ) -> TrpoStats:
     """One TRPO update of `params`, maximising `surrogate()` under mean `kl()` <= max_kl.
 
     `surrogate()` evaluates the objective (e.g. mean ratio * advantage + entropy bonus) at the
     current parameters; `kl()` the mean KL(old || current), which is 0 with zero gradient at the
-    start.
+    start. `fisher_kl` is the KL the Fisher-vector products differentiate, when it should be
+    cheaper than `kl` (a subsample of the steps, as rllab and modular_rl do); the line search
+    always checks the full `kl`.
     """
     params = list(params)
     old_params = get_flat(params)
@@ -90,7 +93,7 @@ def trpo_step(
     if not torch.isfinite(gradient).all() or gradient.abs().max() == 0:
         return TrpoStats(False, 0.0, 0.0, 0.0)
 
-    kl_grad = flat_grad(kl(), params, create_graph=True)
+    kl_grad = flat_grad((fisher_kl or kl)(), params, create_graph=True)
 
     def fvp(v: torch.Tensor) -> torch.Tensor:
         """Damped Fisher-vector product: the Hessian of the KL times v (kl_grad's graph is reused)."""

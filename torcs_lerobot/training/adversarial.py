@@ -1,0 +1,342 @@
+"""The online loop of GAIL, InfoGAIL and causal InfoGAIL, top to bottom (one iteration per pass).
+
+    rollouts (vector envs, a code per episode)  -> replay buffer of recent paths
+    critic   (WGAN: expert vs replay batches)   -> posterior Q(c | s, a) on the replay's codes
+    reward   (critic + log Q + augmentation)    -> baseline fit and GAE
+    policy   (TRPO, or PPO)                     -> metrics, checkpoint
+
+InfoGAIL: Li, Song, Ermon 2017; causal InfoGAIL follows Directed-InfoGAIL (Sharma et al. 2019):
+the code c_t of each step is chosen online by the encoder Q(c_t | s_t, a_t, c_{t-1}) on the policy's
+own states (`choose_latent`), after a VAE pre-training of encoder and decoder on the mixed runs.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.distributions import kl_divergence
+from tqdm import tqdm
+
+from torcs_lerobot.evaluation.policy_eval import best_assignment_accuracy
+from torcs_lerobot.training.buffer import Path as RolloutPath
+from torcs_lerobot.training.buffer import PathBuffer, stack_paths, take
+from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
+from torcs_lerobot.training.config import TorcsTrainConfig
+from torcs_lerobot.training.expert import load_expert_data
+from torcs_lerobot.training.factory import Batcher, build_policy, load_matching_weights
+from torcs_lerobot.training.gae import compute_gae, discounted_sum
+from torcs_lerobot.training.metrics import MetricsLog
+from torcs_lerobot.training.ppo import ppo_loss
+from torcs_lerobot.training.reward import adversarial_reward, log_posterior
+from torcs_lerobot.training.rollout import collect_paths, make_vector_env, rollout_seeds
+from torcs_lerobot.training.trpo import trpo_step
+
+log = logging.getLogger(__name__)
+CHUNK = 256  # steps per forward pass when scoring whole paths
+
+
+def train_adversarial(cfg: TorcsTrainConfig) -> Path:
+    out = Path(cfg.output_dir)
+    loop, pcfg = cfg.loop, cfg.policy
+    t_start = time.monotonic()
+    rng = np.random.default_rng(cfg.seed)
+    torch.manual_seed(cfg.seed)
+
+    # -- Demonstrations, policy, optimisers ---------------------------------------------------------
+    expert = load_expert_data(cfg.dataset.root, cfg.dataset.video_backend)
+    resume_from = last_checkpoint(out) if cfg.resume else None
+    policy, preprocessor, postprocessor = build_policy(pcfg, expert.meta, expert.stats, resume_from)
+    device = next(policy.parameters()).device
+    batch_of = Batcher(preprocessor, device)
+    k = pcfg.latent_dim
+    causal = pcfg.type == "causal_infogail"
+    optimizers = {
+        # WGAN: RMSprop with weight clipping (Arjovsky et al. 2017), Adam with a gradient penalty.
+        "critic": torch.optim.Adam(policy.critic_parameters(), lr=pcfg.critic_lr, betas=(0.5, 0.9))
+        if pcfg.gradient_penalty > 0
+        else torch.optim.RMSprop(policy.critic_parameters(), lr=pcfg.critic_lr),
+        "value": torch.optim.Adam(policy.value_parameters(), lr=pcfg.value_lr),
+    }
+    if k:
+        optimizers["posterior"] = torch.optim.Adam(policy.posterior_parameters(), lr=pcfg.posterior_lr)
+    if loop.update == "ppo":
+        optimizers["actor"] = torch.optim.Adam(policy.actor_parameters(), lr=loop.ppo_lr)
+
+    first_seed = cfg.env.first_seed if cfg.env.first_seed is not None else max(expert.seeds, default=-1) + 1
+    state = {"iteration": 0, "next_seed": first_seed, "episodes": 0}
+    if resume_from is not None:
+        state = load_loop_state(resume_from, optimizers)
+        log.info("resumed from %s at iteration %d", resume_from, state["iteration"])
+    else:
+        if causal:
+            pretrain_vae(policy, expert, batch_of, loop, rng)
+        initialise_from_demonstrations(policy, expert, batch_of, cfg, rng)
+
+    # -- Envs and the streams of seeds and codes ----------------------------------------------------
+    envs = make_vector_env(cfg.env.task, cfg.env.num_envs, backend=cfg.env.backend, vectorization=cfg.env.vectorization,
+                           fps=cfg.env.fps, max_frames=cfg.env.max_frames, image_size=cfg.env.image_size)  # fmt: skip
+    seeds = rollout_seeds(state["next_seed"])
+    codes = code_stream(loop.codes, k, state["episodes"], rng) if k and not causal else None
+    act = make_actor(policy, batch_of, causal)
+    buffer = PathBuffer(loop.buffer_size)
+    metrics = MetricsLog(out)
+    expert_probe = rng.choice(len(expert), size=min(512, len(expert)), replace=False)
+
+    bar = tqdm(range(state["iteration"], loop.iterations), desc=f"{pcfg.type} {cfg.env.task}", unit="it",
+               initial=state["iteration"], total=loop.iterations)  # fmt: skip
+    for iteration in bar:
+        # 1. Rollouts: each episode on the next training seed, with the next code.
+        policy.eval()
+        n_paths = loop.first_paths if iteration == 0 else loop.paths_per_iteration
+        paths = collect_paths(envs, act, n_paths, seeds, codes, k)
+        state["episodes"] += len(paths)
+        state["next_seed"] = paths[-1].seed + 1
+        buffer.add(paths)
+        policy.train()
+
+        # 2. Critic: expert pairs against pairs from the replay buffer's recent paths.
+        replay_obs, replay_actions, replay_latents = stack_paths(buffer.sample_paths(loop.buffer_sample, rng))
+        critic_info = {}
+        for _ in range(loop.critic_steps_first if iteration == 0 else loop.critic_steps):
+            rows = rng.integers(0, len(replay_actions), size=loop.critic_batch)
+            expert_obs, expert_actions = expert.sample(loop.critic_batch, rng)
+            loss, critic_info = policy.critic_loss(
+                batch_of(expert_obs, expert_actions), batch_of(take(replay_obs, rows), replay_actions[rows])
+            )
+            step(optimizers["critic"], loss)
+            policy.clip_critic_weights()
+
+        # 3. Posterior: Q learns which code produced each replayed (s, a).
+        posterior_loss = float("nan")
+        if k:
+            prev = previous_latents_of(buffer.paths) if causal else None
+            for _ in range(loop.posterior_steps):
+                rows = rng.integers(0, len(replay_actions), size=loop.posterior_batch)
+                batch = batch_of(take(replay_obs, rows), replay_actions[rows])
+                latent = torch.as_tensor(replay_latents[rows], device=device)
+                prev_latent = None if prev is None else torch.as_tensor(prev[rows], device=device)
+                loss = policy.posterior_loss(batch, batch["action"], latent, prev_latent)
+                step(optimizers["posterior"], loss)
+                posterior_loss = float(loss.detach())
+
+        # 4. Reward, baseline, advantages of the new paths.
+        with torch.no_grad():
+            scored = [score_path(policy, batch_of, path, loop, k, causal) for path in paths]
+        observations, actions, latents = stack_paths(paths)
+        advantages = torch.cat([s["advantages"] for s in scored])
+        returns = torch.cat([s["returns"] for s in scored])
+        advantages = advantages / (advantages.std() + 1e-8)  # the official code divides by the std
+        batch = batch_of(observations, actions)
+        action = batch["action"]
+        latent = None if latents is None else torch.as_tensor(latents, device=device)
+        value_loss = fit_value(policy, optimizers["value"], batch, latent, returns, loop, rng)
+
+        # 5. Policy: a TRPO step (or PPO epochs) on the surrogate plus the entropy bonus.
+        with torch.no_grad():
+            old = policy.action_distribution(batch, latent)
+            old_log_prob = old.log_prob(action)
+
+        def surrogate() -> torch.Tensor:
+            ratio = torch.exp(policy.log_prob(batch, latent, action) - old_log_prob)
+            return (ratio * advantages).mean() + loop.entropy_coef * policy.entropy(batch, latent).mean()
+
+        def mean_kl() -> torch.Tensor:
+            return kl_divergence(old, policy.action_distribution(batch, latent)).mean()
+
+        # The Fisher-vector products run on a subsample of the steps (the line search checks them all).
+        fisher_rows = torch.as_tensor(rng.choice(len(action), size=max(1, int(loop.fisher_fraction * len(action))), replace=False))
+        fisher_batch = {key: value[fisher_rows] for key, value in batch.items() if torch.is_tensor(value)}
+        fisher_latent = None if latent is None else latent[fisher_rows]
+        with torch.no_grad():
+            fisher_old = policy.action_distribution(fisher_batch, fisher_latent)
+
+        def fisher_kl() -> torch.Tensor:
+            return kl_divergence(fisher_old, policy.action_distribution(fisher_batch, fisher_latent)).mean()
+
+        if loop.update == "trpo":
+            update = trpo_step(policy.actor_parameters(), surrogate, mean_kl, loop.trpo, fisher_kl)
+            update_info = {"trpo_accepted": update.accepted, "trpo_step": update.step_fraction, "kl": update.kl}
+        else:
+            update_info = ppo_update(policy, optimizers["actor"], batch, latent, action, old_log_prob, advantages, loop, rng)
+            update_info["kl"] = float(mean_kl().detach())
+
+        # 6. Metrics, progress bar, checkpoint.
+        row = {"iteration": iteration + 1, "minutes": (time.monotonic() - t_start) / 60, "episodes": state["episodes"], "env_steps": int(sum(map(len, paths))),
+               **path_metrics(paths, scored, loop.gamma, k), **critic_info, "posterior_loss": posterior_loss,
+               "value_loss": value_loss, **update_info}  # fmt: skip
+        if k and not causal:
+            row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, expert, expert_probe, k)
+        metrics.write(row)
+        bar.set_postfix(dist=f"{row['dist_mean']:.0f}", ret=f"{row['return_discounted']:.1f}",
+                        code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}", w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip
+        state["iteration"] = iteration + 1
+        out_of_time = cfg.time_limit_min is not None and time.monotonic() - t_start > 60 * cfg.time_limit_min
+        if state["iteration"] % cfg.save_freq == 0 or state["iteration"] == loop.iterations or out_of_time:
+            save_checkpoint(out, state["iteration"], loop.iterations, cfg, policy, preprocessor, postprocessor,
+                            optimizers, state)  # fmt: skip
+        if out_of_time:
+            log.info("time limit of %.1f min reached after iteration %d", cfg.time_limit_min, state["iteration"])
+            break
+    envs.close()
+    return out
+
+
+# -- the pieces the loop calls -----------------------------------------------------------------------
+def step(optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    optimizer.step()
+
+
+def code_stream(mode: str, k: int, start: int, rng: np.random.Generator):
+    """Codes per episode: alternated 0, 1, 0, 1 ... (the official code) or drawn uniformly."""
+    if mode == "alternate":
+        return itertools.islice(itertools.cycle(range(k)), start % k, None)
+    return (int(rng.integers(k)) for _ in itertools.count())
+
+
+def make_actor(policy, batch_of: Batcher, causal: bool):
+    """The rollout's act(): sample from the policy; the causal model picks each c_t with its encoder
+    (`choose_latent`, from c_{t-1}, zeros at an episode's start)."""
+    previous: dict[str, torch.Tensor] = {}
+
+    @torch.no_grad()
+    def act(observations, latents, started):
+        batch = batch_of(observations)
+        if causal:
+            prev = previous.get("latent")
+            if prev is None or len(prev) != len(started):
+                prev = torch.zeros(len(started), policy.config.latent_dim, device=batch_of.device)
+            prev[torch.as_tensor(started, device=batch_of.device)] = 0.0
+            latent = previous["latent"] = policy.choose_latent(batch, prev)
+        else:
+            latent = None if latents is None else torch.as_tensor(latents, device=batch_of.device)
+        actions = policy.action_distribution(batch, latent).sample()
+        return actions.cpu().numpy(), None if latent is None else latent.cpu().numpy()
+
+    return act
+
+
+def previous_latents_of(paths) -> np.ndarray | None:
+    """c_{t-1} of every step of `paths` (zeros at each path's start), in stack_paths order."""
+    return np.concatenate([np.concatenate([np.zeros_like(p.latents[:1]), p.latents[:-1]]) for p in paths])
+
+
+def score_path(policy, batch_of: Batcher, path: RolloutPath, loop, k: int, causal: bool) -> dict:
+    """Reward terms, values, advantages and returns of one path."""
+    scores, log_q, values = [], [], []
+    prev = previous_latents_of([path]) if causal else None
+    for start in range(0, len(path), CHUNK):
+        rows = slice(start, start + CHUNK)
+        batch = batch_of(take(path.observations, np.arange(len(path))[rows]), path.actions[rows])
+        latent = None if path.latents is None else torch.as_tensor(path.latents[rows], device=batch_of.device)
+        scores.append(policy.critic_score(batch, batch["action"]))
+        values.append(policy.value(batch, latent))
+        if k and loop.reward.posterior_weight:
+            prev_latent = None if prev is None else torch.as_tensor(prev[rows], device=batch_of.device)
+            log_q.append(log_posterior(policy.posterior_logits(batch, batch["action"], prev_latent), latent))
+    failed = torch.as_tensor(path.failed, device=batch_of.device)
+    terms = adversarial_reward(torch.cat(scores), torch.cat(log_q) if log_q else None, failed, loop.reward)
+    values = torch.cat(values)
+    last_value = 0.0
+    if not path.terminated:  # cut by the frame limit: bootstrap from the baseline
+        final = batch_of({key: value[None] for key, value in path.final_observation.items()})
+        last_latent = None if path.latents is None else torch.as_tensor(path.latents[-1:], device=batch_of.device)
+        last_value = float(policy.value(final, last_latent))
+    advantages, returns = compute_gae(terms.total, values, last_value, loop.gamma, loop.lam)
+    return {"terms": terms, "advantages": advantages, "returns": returns}
+
+
+def fit_value(policy, optimizer, batch, latent, returns, loop, rng) -> float:
+    """Regress the baseline on the GAE returns with minibatches."""
+    n, loss = len(returns), torch.tensor(float("nan"))
+    for _ in range(loop.value_steps):
+        rows = torch.as_tensor(rng.integers(0, n, size=min(loop.value_batch, n)))
+        sub = {key: value[rows] for key, value in batch.items() if torch.is_tensor(value)}
+        loss = torch.nn.functional.mse_loss(policy.value(sub, None if latent is None else latent[rows]), returns[rows])
+        step(optimizer, loss)
+    return float(loss.detach())
+
+
+def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng) -> dict:
+    """PPO epochs over shuffled minibatches of this iteration's steps."""
+    n, loss = len(action), torch.tensor(float("nan"))
+    for _ in range(loop.ppo_epochs):
+        for rows in torch.as_tensor(rng.permutation(n)).split(loop.ppo_batch):
+            sub = {key: value[rows] for key, value in batch.items() if torch.is_tensor(value)}
+            sub_latent = None if latent is None else latent[rows]
+            loss = ppo_loss(policy.log_prob(sub, sub_latent, action[rows]), old_log_prob[rows], advantages[rows], loop.ppo_clip)
+            loss = loss - loop.entropy_coef * policy.entropy(sub, sub_latent).mean()
+            step(optimizer, loss)
+    return {"ppo_loss": float(loss.detach())}
+
+
+def path_metrics(paths, scored, gamma: float, k: int) -> dict:
+    """Distance, returns, failure rates, and per code: distance and the behaviour shown."""
+    dist = np.array([p.dist_raced for p in paths])
+    row = {
+        "dist_mean": float(dist.mean()), "dist_std": float(dist.std()), "length_mean": float(np.mean([len(p) for p in paths])),
+        "return_discounted": float(np.mean([discounted_sum(s["terms"].total, gamma) for s in scored])),
+        "env_return": float(np.mean([p.env_rewards.sum() for p in paths])),
+        "failure_rate": float(np.mean([p.terminated for p in paths])),
+        "critic_term": float(np.mean([s["terms"].critic.mean() for s in scored])),
+        "posterior_term": float(np.mean([s["terms"].posterior.mean() for s in scored])),
+    }  # fmt: skip
+    coded = [p for p in paths if p.code >= 0]
+    for code in range(k if coded else 0):
+        mine = [p for p in coded if p.code == code]
+        row[f"dist_code{code}"] = float(np.mean([p.dist_raced for p in mine])) if mine else float("nan")
+        for behaviour in range(k):
+            row[f"code{code}_behaviour{behaviour}"] = float(np.mean([p.behaviour == behaviour for p in mine])) if mine else float("nan")
+    if coded:
+        row["code_behaviour_acc"] = best_assignment_accuracy([p.code for p in coded], [p.behaviour for p in coded], k)
+    return row
+
+
+@torch.no_grad()
+def demo_posterior_accuracy(policy, batch_of: Batcher, expert, rows: np.ndarray, k: int) -> float:
+    """Q's accuracy on the training demonstrations' hidden labels (a learning curve only; the
+    reported figure is torcs-eval's, on expert pairs recorded on evaluation seeds)."""
+    batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+    predicted = policy.posterior_logits(batch, batch["action"]).argmax(-1).cpu().numpy()
+    return best_assignment_accuracy(predicted, expert.labels[rows], k)
+
+
+def initialise_from_demonstrations(policy, expert, batch_of: Batcher, cfg: TorcsTrainConfig, rng) -> None:
+    """BC initialisation: a torcs_bc checkpoint's matching weights, or supervised steps on the spot
+    (policy.forward, the MSE with random codes of the official code)."""
+    bc = cfg.loop.bc
+    if bc.checkpoint:
+        copied = load_matching_weights(policy, bc.checkpoint)
+        log.info("BC initialisation: %d tensors from %s", copied, bc.checkpoint)
+        return
+    if bc.steps <= 0:
+        return
+    optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
+    policy.train()
+    for _ in tqdm(range(bc.steps), desc="BC initialisation", leave=False):
+        observations, actions = expert.sample(bc.batch_size, rng)
+        loss, _ = policy.forward(batch_of(observations, actions))
+        step(optimizer, loss)
+
+
+def pretrain_vae(policy, expert, batch_of: Batcher, loop, rng) -> None:
+    """causal_infogail: VAE pre-training of encoder and decoder (`policy.vae_loss`) on windows of
+    consecutive demonstration frames, the Gumbel-softmax temperature annealed by the policy."""
+    optimizer = torch.optim.Adam(policy.vae_parameters(), lr=loop.vae_lr)
+    length = loop.vae_window
+    # t such that frames t .. t+length-1 lie in one episode (frames are stored episode by episode).
+    starts = np.flatnonzero(expert.episode_index[: len(expert) - length + 1] == expert.episode_index[length - 1 :])
+    if len(starts) == 0:
+        raise ValueError(f"--loop.vae_window={length} is longer than every demonstration episode")
+    for i in tqdm(range(loop.vae_steps), desc="VAE pre-training", leave=False):
+        rows = (rng.choice(starts, size=loop.vae_batch)[:, None] + np.arange(length)).reshape(-1)
+        flat = batch_of(take(expert.observations, rows), expert.actions[rows])
+        sequence = {key: v.reshape(loop.vae_batch, length, *v.shape[1:]) for key, v in flat.items() if torch.is_tensor(v)}
+        loss, _ = policy.vae_loss(sequence, policy.gumbel_temperature(i))
+        step(optimizer, loss)

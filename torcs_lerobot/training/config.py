@@ -1,0 +1,132 @@
+"""`torcs-train`'s configuration (draccus, parsed the way lerobot-train parses its own).
+
+    torcs-train --policy.type=infogail --dataset.root=DIR_LEFT,DIR_RIGHT --env.task=pass --output_dir=OUT
+
+Defaults follow InfoGAIL's official code (Li, Song, Ermon 2017) where this machine allows: GAE
+gamma 0.95, lambda 0.97; TRPO max KL 0.01, damping 0.1, 10 CG iterations; codes alternated per
+rollout; a replay buffer of 75 paths with 50 sampled. The critic batch and step counts are scaled
+down for a CPU (the official 500 x (120 - 20 i) critic steps are hours there).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from lerobot.configs.policies import PreTrainedConfig
+
+from torcs_lerobot.tasks import check_task
+from torcs_lerobot.training.reward import RewardConfig
+from torcs_lerobot.training.trpo import TrpoConfig
+
+ADVERSARIAL_TYPES = ("gail", "infogail", "causal_infogail")
+TYPES = (*ADVERSARIAL_TYPES, "ddpg")
+
+
+@dataclass
+class ExpertDatasetConfig:
+    root: str = ""  # one or more recorded dataset folders, comma-separated (pass_left,pass_right)
+    video_backend: str = "pyav"
+
+
+@dataclass
+class TrainEnvConfig:
+    task: str = "pass"
+    backend: str = "embedded"
+    num_envs: int = 2
+    vectorization: str = "async"  # async (one process per env) or sync
+    fps: int = 10  # the datasets' rate: 5 control steps of 20 ms per step
+    max_frames: int = 60  # frames per rollout, the length of a demonstration
+    image_size: tuple[int, int] = (110, 200)  # (height, width): the datasets' camera size
+    # First rollout seed; None = just above the datasets' recorded seeds (all within TRAIN_SEEDS).
+    first_seed: int | None = None
+
+
+@dataclass
+class BCInitConfig:
+    checkpoint: str | None = None  # a torcs_bc pretrained_model folder to start the actor from
+    steps: int = 300  # else: supervised steps on the demonstrations before the loop (0 = none)
+    batch_size: int = 64
+    lr: float = 1e-4
+
+
+@dataclass
+class AdversarialLoopConfig:
+    iterations: int = 60
+    paths_per_iteration: int = 10
+    first_paths: int = 20  # the first iteration fills the replay buffer (official: 30)
+    codes: str = "alternate"  # alternate 0,1,0,1 per rollout, or sample
+    buffer_size: int = 75
+    buffer_sample: int = 50
+    critic_batch: int = 64
+    critic_steps_first: int = 60
+    critic_steps: int = 10
+    posterior_batch: int = 64
+    posterior_steps: int = 25
+    value_steps: int = 25
+    value_batch: int = 128
+    gamma: float = 0.95
+    lam: float = 0.97
+    update: str = "trpo"  # trpo or ppo
+    trpo: TrpoConfig = field(default_factory=TrpoConfig)
+    fisher_fraction: float = 0.25  # share of the steps the Fisher-vector products are computed on
+    ppo_clip: float = 0.2
+    ppo_epochs: int = 4
+    ppo_batch: int = 128
+    ppo_lr: float = 1e-4
+    entropy_coef: float = 0.0
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    bc: BCInitConfig = field(default_factory=BCInitConfig)
+    # causal_infogail: VAE pre-training on windows of consecutive frames of the mixed runs
+    vae_steps: int = 300
+    vae_window: int = 10
+    vae_batch: int = 16
+    vae_lr: float = 3e-4  # Directed-InfoGAIL's Adam rate
+
+
+@dataclass
+class DdpgLoopConfig:
+    """Off-policy schedule; gamma, tau and the learning rates are the policy's (--policy.gamma ...)."""
+
+    steps: int = 20_000  # env steps
+    warmup_steps: int = 1_000  # uniform-random actions first
+    batch_size: int = 128
+    buffer_size: int = 100_000
+    noise_std: float = 0.1  # Gaussian exploration noise on the actor's action
+    updates_per_step: int = 1
+    log_every: int = 500  # env steps between metric rows
+
+
+@dataclass
+class TorcsTrainConfig:
+    policy: PreTrainedConfig | None = None
+    dataset: ExpertDatasetConfig = field(default_factory=ExpertDatasetConfig)
+    env: TrainEnvConfig = field(default_factory=TrainEnvConfig)
+    loop: AdversarialLoopConfig = field(default_factory=AdversarialLoopConfig)
+    ddpg: DdpgLoopConfig = field(default_factory=DdpgLoopConfig)
+    output_dir: str | None = None
+    resume: bool = False
+    seed: int = 1000
+    save_freq: int = 10  # iterations (DDPG: metric rows) between checkpoints; the last is always saved
+    # Wall-clock budget: stop after the iteration that passes it, and checkpoint (None: no limit).
+    time_limit_min: float | None = None
+
+    def validate(self) -> None:
+        if self.policy is None:
+            raise ValueError("give --policy.type (one of " + ", ".join(TYPES) + ")")
+        if self.policy.type not in TYPES:
+            raise ValueError(f"--policy.type={self.policy.type}: torcs-train trains {', '.join(TYPES)}")
+        if not self.output_dir:
+            raise ValueError("give --output_dir (checkpoints and metrics go there)")
+        out = Path(self.output_dir)
+        if self.resume and not (out / "checkpoints" / "last").exists():
+            raise ValueError(f"--resume=true but {out}/checkpoints/last does not exist: train first or drop --resume")
+        if not self.resume and (out / "checkpoints").exists():
+            raise ValueError(f"--output_dir {out} already holds checkpoints: pass --resume=true or a new folder")
+        if self.policy.type != "ddpg" and not self.dataset.root:
+            raise ValueError("give --dataset.root: the recorded demonstrations (comma-separated folders)")
+        if self.loop.update not in ("trpo", "ppo"):
+            raise ValueError(f"--loop.update={self.loop.update}: choose trpo or ppo")
+        if self.loop.codes not in ("alternate", "sample"):
+            raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
+        check_task(self.env.task)

@@ -1,0 +1,42 @@
+"""Metric rows as JSON lines and CSV (one row per iteration), appended so that a resumed run continues."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+
+class MetricsLog:
+    def __init__(self, output_dir: Path) -> None:
+        self.jsonl = output_dir / "metrics.jsonl"
+        self.csv = output_dir / "metrics.csv"
+        output_dir.mkdir(parents=True, exist_ok=True)
+
+    def write(self, row: dict) -> None:
+        row = {key: _plain(value) for key, value in row.items()}
+        with self.jsonl.open("a") as f:
+            f.write(json.dumps(row) + "\n")
+        new = not self.csv.exists()
+        with self.csv.open("a", newline="") as f:
+            # The first row fixes the columns; later keys go to the JSON lines only.
+            columns = list(row) if new else next(csv.reader(self.csv.open()))
+            writer = csv.DictWriter(f, fieldnames=columns, extrasaction="ignore")
+            if new:
+                writer.writeheader()
+            writer.writerow(row)
+
+    def rows(self) -> list[dict]:
+        if not self.jsonl.exists():
+            return []
+        return [json.loads(line) for line in self.jsonl.read_text().splitlines() if line.strip()]
+
+
+def _plain(value):
+    """numpy/torch scalars -> float; NaN -> None (valid JSON)."""
+    if hasattr(value, "item"):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
