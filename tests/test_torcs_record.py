@@ -1,11 +1,13 @@
-"""`torcs-record --backend torcs`: a small pass_left dataset recorded from real TORCS, camera included."""
+"""`torcs-record --backend torcs`: small pass_left datasets recorded from real TORCS, with our camera and
+with TORCS's own (`--camera torcs`)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-
+import torch
 from _hub_fixtures import run_cli
+
 from torcs_lerobot.torcs import torcs_missing_reason
 
 pytestmark = pytest.mark.skipif(torcs_missing_reason() is not None, reason=str(torcs_missing_reason()))
@@ -34,3 +36,24 @@ def test_record_pass_left_from_real_torcs(tmp_path):
     raced = SCR_VECTOR_NAMES.index("distRaced")
     assert float(last["observation.sensors"][raced]) > 80.0
     assert not np.allclose(first["observation.image"].numpy(), last["observation.image"].numpy())
+
+
+@pytest.mark.skipif(torcs_missing_reason(gui=True) is not None, reason=str(torcs_missing_reason(gui=True)))
+def test_record_pass_left_with_torcs_camera(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = tmp_path / "pass_left_torcs_camera"
+    result = run_cli("cli", "--task", "pass_left", "--episodes", "1", "--frames", "60", "--backend", "torcs",
+                     "--camera", "torcs", "--root", root, "--repo-id", "local/pass_left_cam")
+    assert result.returncode == 0, result.stderr[-3000:]
+    dataset = LeRobotDataset("local/pass_left_cam", root=root, video_backend="pyav")
+    assert (dataset.num_episodes, len(dataset)) == (1, 60)
+    first, last = dataset[0]["observation.image"], dataset[59]["observation.image"]
+    assert tuple(first.shape) == (3, 110, 200) and float(first.std()) > 0.05
+
+    def car_pixels(image: torch.Tensor) -> int:
+        """car1-trb1's blue livery below the sky strip."""
+        return int((image[2, 20:] - torch.maximum(image[0, 20:], image[1, 20:]) > 0.08).sum())
+
+    assert car_pixels(first) > 30 and car_pixels(last) == 0            # the car ahead, then passed and behind
+    assert not torch.allclose(first, last)
