@@ -15,7 +15,8 @@ dataset = LeRobotDataset("local/pass_left", root=root)
 print(dataset)
 frame = dataset[0]
 print("image", tuple(frame["observation.image"].shape), "state", frame["observation.state"].tolist()[:3], "...")
-print("action", frame["action"].tolist(), "task:", frame["task"], "latent label (eval only):", int(frame["latent_label"]))
+print("action", frame["action"].tolist(), "task:", frame["task"])
+print("latent label (evaluation only):", int(frame["latent_label"]))
 for record in read_episode_sidecar(root):
     print(f"episode {record['episode_index']}: seed {record['seed']}, label {record['label']}, track {record['track']}")
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Serve a local olah hub mirror on 127.0.0.1:${PORT:-8090}, offline, from outputs/hub/mirrors
 # (the folder examples/push_dataset.py pushes to). Needs `make hub-mirror`. Ctrl-C stops it.
+# Its logs go to $HUB/logs (olah's default, ./logs, would litter the working directory).
 set -euo pipefail
 PORT=${PORT:-8090}
 HUB=${HUB:-outputs/hub}
@@ -17,4 +18,4 @@ mirror-lfs-netloc = "127.0.0.1:$PORT"
 [accessibility]
 offline = true
 TOML
-exec .venv-olah/bin/olah-cli -c "$HUB/olah.toml"
+exec .venv-olah/bin/olah-cli -c "$HUB/olah.toml" --log-path "$HUB/logs"

@@ -10,17 +10,11 @@ import json
 import shutil
 import subprocess
 
+import _hub_fixtures
 import pytest
+from _hub_fixtures import random_policy_folder, run_cli, run_python, tree_bytes, write_tiny_dataset
 
-from _hub_fixtures import (  # noqa: F401  (fixtures)
-    mirror,
-    random_policy_folder,
-    run_cli,
-    run_python,
-    shared_mirror,
-    tree_bytes,
-    write_tiny_dataset,
-)
+mirror, shared_mirror = _hub_fixtures.mirror, _hub_fixtures.shared_mirror  # fixtures, requested by name
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +35,8 @@ def _git(mirror, repo: str, *args: str) -> str:
 
 def test_pushed_dataset_pulls_byte_identical_and_loads(shared_mirror, tiny, tmp_path):
     push(tiny, "--repo-id", "local/tiny", "--mirror", shared_mirror.mirrors)
-    assert _git(shared_mirror, "local/tiny", "rev-parse", "v3.0") == _git(shared_mirror, "local/tiny", "rev-parse", "main")
+    tagged, branch = (_git(shared_mirror, "local/tiny", "rev-parse", ref) for ref in ("v3.0", "main"))
+    assert tagged == branch
 
     dest = tmp_path / "pulled"
     pulled = run_cli("hub", "pull", "local/tiny", dest, endpoint=shared_mirror.endpoint)
@@ -66,7 +61,8 @@ def test_lerobot_dataset_pulls_through_hf_endpoint(shared_mirror, tiny, tmp_path
     )
     assert loaded.returncode == 0, loaded.stderr
     assert loaded.stdout.split()[-2:] == ["2", "v3.0"]
-    assert (dest / "meta" / "torcs_episodes.jsonl").read_bytes() == (tiny / "meta" / "torcs_episodes.jsonl").read_bytes()
+    sidecar = "meta/torcs_episodes.jsonl"
+    assert (dest / sidecar).read_bytes() == (tiny / sidecar).read_bytes()
 
 
 def test_pushing_again_is_idempotent_and_an_update_moves_the_tag(shared_mirror, tiny, tmp_path):
@@ -80,7 +76,8 @@ def test_pushing_again_is_idempotent_and_an_update_moves_the_tag(shared_mirror, 
     (root / "images" / "frame.png").write_bytes(b"x")
     push(root, "--repo-id", "local/growing", "--mirror", shared_mirror.mirrors)
     assert len(_git(shared_mirror, "local/growing", "rev-list", "main").split()) == 2
-    assert _git(shared_mirror, "local/growing", "rev-parse", "v3.0") == _git(shared_mirror, "local/growing", "rev-parse", "main")
+    tagged, branch = (_git(shared_mirror, "local/growing", "rev-parse", ref) for ref in ("v3.0", "main"))
+    assert tagged == branch
     files = _git(shared_mirror, "local/growing", "ls-tree", "-r", "--name-only", "v3.0").split()
     assert "README.md" in files and "meta/torcs_episodes.jsonl" in files
     assert not any(name.startswith(("images/", "tmp")) for name in files)
@@ -104,10 +101,11 @@ def test_policy_round_trip_as_a_model_repo(shared_mirror, tmp_path):
 def test_bad_inputs_give_one_line_errors(shared_mirror, tiny, tmp_path, capsys):
     from torcs_recording.hub import main
 
+    to_mirror = ["--mirror", str(shared_mirror.mirrors)]
     cases = [
-        (["push", str(tiny), "--repo-id", "not a repo", "--mirror", str(shared_mirror.mirrors)], "bad repo id"),
-        (["push", str(tmp_path), "--repo-id", "local/x", "--mirror", str(shared_mirror.mirrors)], "not a LeRobot dataset"),
-        (["push", str(tmp_path), "--repo-id", "local/x", "--repo-type", "model", "--mirror", str(shared_mirror.mirrors)],
+        (["push", str(tiny), "--repo-id", "not a repo", *to_mirror], "bad repo id"),
+        (["push", str(tmp_path), "--repo-id", "local/x", *to_mirror], "not a LeRobot dataset"),
+        (["push", str(tmp_path), "--repo-id", "local/x", "--repo-type", "model", *to_mirror],
          "missing config.json, model.safetensors"),
         (["pull", "local/tiny", str(tiny)], "is not empty"),
     ]

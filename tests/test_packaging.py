@@ -14,11 +14,12 @@ SOURCES = ("pyproject.toml", "README.md", "torcs_lerobot", "recording", "dataset
 USE_THE_WHEEL = """
 import torcs_lerobot, torcs_recording
 from torcs_lerobot.tracks import available_tracks, load_track
-from torcs_recording.cards import CARDS_DIR, FAMILIES
+from torcs_lerobot.tasks import FAMILIES
+from torcs_recording.cards import CARDS_DIR
 assert torcs_lerobot.__file__.startswith(sys.argv[1]) and torcs_recording.__file__.startswith(sys.argv[1])
 assert {"tl-street", "tl-corners", "tl-dirt"} <= set(available_tracks())
 assert round(load_track("tl-street").length, 3) == 2581.283
-assert all((CARDS_DIR / f"{family}.md").is_file() for family in {*FAMILIES.values(), "base"})
+assert all((CARDS_DIR / f"{family}.md").is_file() for family in {*FAMILIES, "base"})
 assert (CARDS_DIR / "citations.bib").is_file()
 """
 

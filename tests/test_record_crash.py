@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import shlex
 import signal
 import subprocess
 import sys
 import time
 
 import pytest
-
 from _hub_fixtures import subprocess_env
 
 ARGS = ("--task", "lap", "--frames", "20", "--image-size", "32x48")
@@ -40,7 +40,7 @@ def _load(root):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT, signal.SIGTERM], ids=["SIGKILL", "SIGINT", "SIGTERM"])
-def test_kill_mid_recording_then_resume(tmp_path, sig):
+def test_kill_mid_recording_then_resume(tmp_path, sig, capsys):
     root = tmp_path / "crash"
     process = _start(root, episodes=50)
     _wait_for_episodes(root, 2, process)
@@ -51,17 +51,23 @@ def test_kill_mid_recording_then_resume(tmp_path, sig):
         assert process.returncode == -signal.SIGKILL
     else:  # a graceful stop at the next frame, whatever the recorder was doing when the signal came
         assert process.returncode == 128 + sig, stderr[-2000:]
-        assert "continue with: torcs-record" in stdout
+        # The command to paste repeats every option the run was given.
+        command = shlex.join(["torcs-record", *ARGS, "--episodes", "50", "--root", str(root), "--resume"])
+        assert f"continue with: {command}" in stdout
 
     from torcs_recording.store import read_episode_sidecar
 
-    kept = _load(root).num_episodes
+    kept = _load(root).num_episodes  # stock LeRobot loads it as the kill left it, before any repair
     assert 2 <= kept < 50
     assert [record["episode_index"] for record in read_episode_sidecar(root)] == list(range(kept))
 
     from torcs_recording.cli import main
 
+    staging = root / ".staging"
+    unfinished = staging.exists() and not (staging / "COMPLETE").exists()  # the episode in progress: dropped
+    assert sig == signal.SIGKILL or not staging.exists()  # a graceful stop leaves no staging behind
     assert main([*ARGS, "--episodes", str(kept + 2), "--root", str(root), "--resume"]) == 0
+    assert ("repair: removed .staging/" in capsys.readouterr().out) == unfinished
     dataset = _load(root)
     assert dataset.num_episodes == kept + 2 and len(dataset) == 20 * (kept + 2)
     records = read_episode_sidecar(root)
@@ -69,3 +75,14 @@ def test_kill_mid_recording_then_resume(tmp_path, sig):
     seeds = [record["seed"] for record in records]
     assert len(set(seeds)) == len(seeds)  # resume never re-records a seed
     assert not list(root.glob("tmp*"))
+
+
+def test_ctrl_c_during_start_up_exits_130_without_a_traceback(tmp_path):
+    root = tmp_path / "startup"
+    process = _start(root, episodes=1)
+    time.sleep(0.5)  # loading torch, numba kernels and the simulator (seconds), before any frame
+    process.send_signal(signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr[-2000:]
+    assert "Traceback" not in stderr and "torcs-record: interrupted" in stderr, stderr[-2000:]
+    assert not root.exists()  # nothing half-created

@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from _hub_fixtures import subprocess_env
 
 # 40 frames is at the edge of a pass: some seeds complete it, others do not (and are discarded).
@@ -63,13 +62,14 @@ def test_dataset_loads_with_stock_lerobot_and_both_video_backends(recorded):
     item = frames["pyav"]
     assert tuple(item["observation.image"].shape) == (3, 48, 64)
     assert tuple(item["observation.state"].shape) == (10,) and tuple(item["observation.sensors"].shape) == (79,)
-    assert int(item["latent_label"]) == 1 and item["task"] == "pass the car ahead on the left"
+    assert int(item["latent_label"]) == 1 and item["task"] == "pass the car ahead"  # the family, never the side
     assert int(item["episode_index"]) == 1 and int(item["frame_index"]) == 5
     assert (frames["pyav"]["observation.image"] - frames["torchcodec"]["observation.image"]).abs().max() < 0.05
     features = dataset.meta.features
     assert features["observation.sensors"]["names"] == list(SCR_VECTOR_NAMES)
     assert features["action"]["names"] == ["steer", "accel", "brake"]
     assert features["observation.image"]["info"]["video.codec"] == "h264"
+    assert features["latent_label"]["info"]["labels"] == {"0": "pass right", "1": "pass left"}  # what labels mean
     # What was recorded is what the env gives a policy: speeds in the state match the SCR sensors.
     sensors = item["observation.sensors"].numpy()
     assert item["observation.state"][0].item() == pytest.approx(sensors[SCR_VECTOR_NAMES.index("speedX")])
@@ -91,10 +91,28 @@ def test_latent_label_is_no_policy_input(recorded):
 def test_card_is_rendered_into_the_readme(recorded):
     root, _ = recorded
     card = (root / "README.md").read_text()
-    for text in ("A **pass** dataset", "| 1 | pass left |", "evaluation only", "arXiv:1703.08840",
-                 "arXiv:1810.01266", "Li, Yunzhu and Song, Jiaming and Ermon, Stefano", "48 x 64 RGB",
-                 "`observation.sensors`", 'LeRobotDataset("local/pass_left")', "task_categories:\n- robotics"):
+    for text in ("A **pass** dataset", "evaluation only", "arXiv:1703.08840", "arXiv:1810.01266",
+                 '| `task` | string | | "pass the car ahead"', "Li, Yunzhu and Song, Jiaming and Ermon, Stefano",
+                 "48 x 64 RGB", "`observation.sensors`", 'LeRobotDataset("local/pass_left")',
+                 "task_categories:\n- robotics"):
         assert text in card, text
+    # The label table ends before its note: markdown would read a note right under it as one more row.
+    assert "| 0 | pass right |\n| 1 | pass left |\n\nAs a one-hot latent code" in card
+    assert "brief" not in card
+
+
+def test_lerobot_dataset_viz_saves_a_recording_headless(recorded, tmp_path):
+    from rerun.experimental import RrdReader
+
+    root, _ = recorded
+    command = [str(Path(sys.executable).with_name("lerobot-dataset-viz")), "--repo-id", "local/pass_left",
+               "--root", str(root), "--episode-index", "1", "--save", "1", "--output-dir", str(tmp_path),
+               "--num-workers", "0"]
+    result = subprocess.run(command, env=subprocess_env(HF_HUB_OFFLINE="1"), capture_output=True, text=True,
+                            timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    recording = tmp_path / "local_pass_left_episode_1.rrd"
+    assert {"/observation.image", "/action"} <= set(RrdReader(str(recording)).store().schema().entity_paths())
 
 
 def test_stock_lerobot_train_runs_on_the_recording(recorded, tmp_path):

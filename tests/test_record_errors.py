@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-
 import pytest
-
-from _hub_fixtures import tree_bytes, write_tiny_dataset
+from _hub_fixtures import run_cli, run_python, tree_bytes, write_tiny_dataset
 from _scr_fixtures import free_udp_port
 
 
@@ -51,10 +49,47 @@ def test_existing_root_without_resume_is_left_untouched(record, tmp_path):
     assert tree_bytes(root) == before
 
 
-def test_resume_with_another_task_is_refused(record, tmp_path):
+@pytest.mark.parametrize(
+    ("option", "value", "recorded"),
+    [("--task", "turn_inside", "pass_left"), ("--backend", "scr", "embedded"), ("--expert", "keyboard", "scripted"),
+     ("--frames", "40", "60"), ("--fps", "5", "10"), ("--image-size", "64x96", "32x48")],
+)
+def test_resume_refuses_any_other_setting(record, tmp_path, option, value, recorded):
+    from torcs_recording.store import read_recording_info, write_recording_info
+
     root = write_tiny_dataset(tmp_path / "ds")
-    line = record("--task", "turn_inside", "--root", root, "--resume")
-    assert "recorded with task=pass_left" in line
+    write_recording_info(root, read_recording_info(root) | {"backend": "embedded", "expert": "scripted",
+                                                             "frames": 60, "fps": 10, "image_size": [32, 48]})
+    before = tree_bytes(root)
+    args = {"--task": "pass_left", option: value}
+    line = record(*[item for pair in args.items() for item in pair], "--root", root, "--resume")
+    assert f"was recorded with {option} {recorded}, not {value}: pass {option} {recorded}" in line
+    assert tree_bytes(root) == before
+
+
+def test_unwritable_or_invalid_root_is_one_line_before_any_backend(record, tmp_path):
+    (tmp_path / "a_file").write_text("")
+    line = record("--task", "pass_left", "--root", tmp_path / "a_file" / "ds")
+    assert "is a file, not a folder: choose another --root" in line
+    line = record("--task", "pass_left", "--root", tmp_path / "a_file")
+    assert "is a file: give a folder" in line
+    line = record("--task", "pass_left", "--root", "/proc/torcs_dataset")
+    assert "cannot write in /proc" in line and "choose a --root in a folder you can write" in line
+
+
+def test_help_and_argument_errors_load_nothing_heavy():
+    # --help and argparse's own errors answer before torch, numpy or the simulator are imported.
+    code = (
+        "import sys\n"
+        "from torcs_recording.cli import build_parser\n"
+        "build_parser().format_help()\n"
+        "build_parser().parse_args(['--task', 'pass_left', '--episodes', '3'])\n"
+        "print(sorted({'torch', 'numpy', 'numba', 'lerobot', 'torcs_lerobot'} & set(sys.modules)))\n"
+    )
+    result = run_python(code)
+    assert result.returncode == 0 and result.stdout.strip() == "[]", result.stdout + result.stderr[-2000:]
+    result = run_cli("cli", "--episodes", "x")
+    assert result.returncode == 2 and "argument --episodes: invalid int value: 'x'" in result.stderr
 
 
 def test_unreachable_scr_server(record, tmp_path):

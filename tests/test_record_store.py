@@ -7,7 +7,6 @@ import json
 
 import numpy as np
 import pytest
-
 from _hub_fixtures import REPO_ROOT, run_python, write_tiny_dataset
 
 # A kill inside a save, at a chosen point: inside LeRobot's finalize (the parquet footers), or after
@@ -39,7 +38,8 @@ from torcs_recording.schema import Frame, video_encoder
 root = {root!r}
 dataset = LeRobotDataset.resume("local/tiny", root=root, rgb_encoder=video_encoder(), streaming_encoding=True)
 for step in range(6):
-    dataset.add_frame(Frame(np.zeros((32, 48, 3), np.uint8), np.zeros(10), np.zeros(79), np.zeros(3), 1, "t").as_lerobot())
+    frame = Frame(np.zeros((32, 48, 3), np.uint8), np.zeros(10), np.zeros(79), np.zeros(3), 1, "t")
+    dataset.add_frame(frame.as_lerobot())
 dataset.save_episode()
 os._exit(0)  # as SIGKILL would: no finalize(), no parquet footer, episode metadata never flushed
 """
@@ -129,7 +129,7 @@ def test_repair_after_lerobot_was_killed_between_save_and_finalize(tmp_path):
     root = write_tiny_dataset(tmp_path / "tiny", episodes=2)
     killed = run_python(KILL_LEROBOT_BEFORE_FINALIZE.format(root=str(root)))
     assert killed.returncode == 0, killed.stderr[-2000:]
-    with pytest.raises(Exception):
+    with pytest.raises(Exception):  # noqa: B017  (whichever of pyarrow's or datasets' errors comes first)
         _load(root)  # the trap of writing in place: an unfinalized dataset does not load
 
     fixes = repair(root)

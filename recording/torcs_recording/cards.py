@@ -12,8 +12,6 @@ from pathlib import Path
 from typing import Any
 
 CARDS_DIR = Path(__file__).parent / "datasets_cards"  # the top-level datasets_cards/, linked into the package
-FAMILIES = {"pass_left": "pass", "pass_right": "pass", "turn_inside": "turn", "turn_outside": "turn",
-            "mixed": "mixed", "lap": "lap"}  # fmt: skip
 PAPERS = (
     "InfoGAIL (Li, Song, Ermon 2017, [arXiv:1703.08840](https://arxiv.org/abs/1703.08840)); "
     "Directed-InfoGAIL (Sharma et al. 2019, [arXiv:1810.01266](https://arxiv.org/abs/1810.01266))"
@@ -25,11 +23,19 @@ EXPERT_NOTES = {
 }
 
 
+def family(task: str) -> str:
+    """The card template of a task: its family's (a dataset of an unknown task gets the plain lap card)."""
+    from torcs_lerobot.tasks import TASKS, family_of
+
+    return family_of(task) if task in TASKS else "lap"
+
+
 def render_description(root: str | Path, repo_id: str) -> str:
     """The torcs-specific markdown of the card, from the dataset's own metadata."""
     import jinja2
     from lerobot.datasets.io_utils import load_info
 
+    from torcs_lerobot.tasks import TASKS, family_text
     from torcs_recording.schema import IMAGE_KEY, STATE_KEY
     from torcs_recording.store import read_episode_sidecar, read_recording_info
 
@@ -39,18 +45,19 @@ def render_description(root: str | Path, repo_id: str) -> str:
     episodes = read_episode_sidecar(root)
     task = recording.get("task", "unknown")
     height, width, _ = info.features[IMAGE_KEY]["shape"]
-    seeds = sorted(record["seed"] for record in episodes)
-    environment = jinja2.Environment(loader=jinja2.FileSystemLoader(CARDS_DIR), undefined=jinja2.StrictUndefined, trim_blocks=True,
-                                     keep_trailing_newline=True)
-    template = environment.get_template(f"{FAMILIES.get(task, 'lap')}.md")
+    seeds = sorted(record["seed"] for record in episodes if record.get("seed") is not None)
+    environment = jinja2.Environment(loader=jinja2.FileSystemLoader(CARDS_DIR), undefined=jinja2.StrictUndefined,
+                                     trim_blocks=True, keep_trailing_newline=True)
+    template = environment.get_template(f"{family(task)}.md")
     return template.render(
         repo_id=repo_id,
         task=task,
         task_text=recording.get("task_text", task),
+        family_text=family_text(task) if task in TASKS else task,
         expert=recording.get("expert", "scripted"),
         expert_note=EXPERT_NOTES.get(recording.get("expert", "scripted"), ""),
         backend=recording.get("backend", "embedded"),
-        tracks=sorted({record["track"] for record in episodes}) or [recording.get("track", "?")],
+        tracks=sorted({record["track"] for record in episodes if "track" in record}) or [recording.get("track", "?")],
         fps=info.fps,
         control_steps=recording.get("control_steps_per_frame", 50 // info.fps),
         image_height=height,
@@ -72,7 +79,7 @@ def card_kwargs(root: str | Path, repo_id: str | None = None) -> dict[str, Any]:
     root = Path(root)
     task = read_recording_info(root).get("task", "unknown")
     return {
-        "tags": ["torcs", "autonomous-driving", "imitation-learning", f"torcs-{FAMILIES.get(task, 'lap')}"],
+        "tags": ["torcs", "autonomous-driving", "imitation-learning", f"torcs-{family(task)}"],
         "license": "apache-2.0",
         "dataset_description": render_description(root, repo_id or root.name),
         "paper": PAPERS,

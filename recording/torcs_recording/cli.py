@@ -4,70 +4,69 @@
 
 Every saved episode is durable at once: killing the command loses at most the episode in progress,
 and `--resume` continues the dataset up to `--episodes` episodes.
+
+Only the standard library is imported before the arguments are parsed, so `--help` and argument
+errors answer at once; torch, numba and the simulator load once the arguments are known.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import shlex
 import shutil
 import signal
 import sys
+import tempfile
 import threading
+import warnings
 from pathlib import Path
 
-from torcs_recording.recorder import CONTROL_HZ, VALID_FPS, RecordError
+from torcs_recording.errors import RecordError
 
-BACKENDS = ("embedded", "scr", "torcs")
-EXPERTS = ("scripted", "keyboard", "gamepad")
+# Settings a resumed dataset shares with the run that continues it: key in meta/torcs_recording.json
+# -> option. Left out with --resume, they are the dataset's; given, they must match it.
+RESUME_SETTINGS = {"task": "--task", "backend": "--backend", "expert": "--expert", "camera": "--camera",
+                   "frames": "--frames", "fps": "--fps", "image_size": "--image-size"}  # fmt: skip
+DEFAULTS = {"backend": "embedded", "expert": "scripted", "camera": "ours", "image_size": "110x200"}
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="torcs-record", description=__doc__.splitlines()[0])
-    parser.add_argument("--task", required=True, help="pass_left, pass_right, turn_inside, turn_outside, mixed, lap")
+    parser.add_argument("--task", required=True, help="a task of torcs_lerobot.tasks.TASKS, e.g. pass_left")
     parser.add_argument("--episodes", type=int, default=10, help="episodes the dataset should hold (default 10)")
     parser.add_argument("--frames", type=int, help="frames per episode (default: the task's, 60 for pass/turn)")
-    parser.add_argument("--fps", type=int, help=f"frames per second, one of {VALID_FPS} (default: the task's, 10)")
-    parser.add_argument("--backend", choices=BACKENDS, default="embedded")
+    parser.add_argument("--fps", type=int, help="frames per second, dividing the 50 Hz control loop (default: 10)")
+    parser.add_argument("--backend", help="embedded (default, our simulator), scr (an SCR server), torcs (TORCS)")
+    parser.add_argument("--camera", help="ours (default, our renderer) or torcs (TORCS's own view, --backend torcs)")
     parser.add_argument("--host", default="127.0.0.1", help="SCR server host (--backend scr)")
     parser.add_argument("--port", type=int, default=3001, help="SCR server port (--backend scr)")
     parser.add_argument("--root", type=Path, help="dataset folder (default: $HF_LEROBOT_HOME/REPO_ID)")
     parser.add_argument("--repo-id", help="ORG/NAME of the dataset (default: local/torcs_TASK)")
-    parser.add_argument("--expert", choices=EXPERTS, default="scripted")
+    parser.add_argument("--expert", help="scripted (default, privileged), keyboard or gamepad (a person)")
     parser.add_argument("--seed", type=int, default=0, help="first scenario seed; failed episodes move to the next")
-    parser.add_argument("--image-size", default="110x200", help="HEIGHTxWIDTH of the camera (default 110x200)")
-    parser.add_argument("--resume", action="store_true", help="add to an existing dataset at --root")
+    parser.add_argument("--image-size", help="HEIGHTxWIDTH of the camera (default 110x200)")
+    parser.add_argument("--resume", action="store_true", help="add to the dataset at --root (repairs it first)")
     parser.add_argument("--push", action="store_true", help="push the dataset when done (see --mirror/--git-url)")
     where = parser.add_mutually_exclusive_group()
     where.add_argument("--mirror", type=Path, help="with --push: a git-backed mirror's mirrors-path (olah)")
     where.add_argument("--git-url", help="with --push: any git remote")
-    return parser
+    return parser  # fmt: skip
 
 
 def resolve(args: argparse.Namespace) -> argparse.Namespace:
-    """Check every argument and fill the task's defaults; RecordError names the fix."""
-    from torcs_lerobot.tasks import TASKS, task_spec
+    """Check every argument, fill the defaults (the dataset's with --resume); RecordError names the fix.
 
+    The cheap checks come first; nothing here starts a backend or writes anything.
+    """
     from torcs_recording.hub import HubError, check_repo_id
-    from torcs_recording.schema import parse_image_size
 
-    if args.task not in TASKS:
-        raise RecordError(f"unknown --task {args.task!r}: choose one of {', '.join(TASKS)}")
-    spec = task_spec(args.task)
-    args.spec = spec
-    args.frames = spec.frames if args.frames is None else args.frames
-    args.fps = spec.fps if args.fps is None else args.fps
-    if args.frames < 1:
-        raise RecordError(f"bad --frames {args.frames}: give at least 1 (the task's default is {spec.frames})")
     if args.episodes < 1:
         raise RecordError(f"bad --episodes {args.episodes}: give at least 1")
-    if args.fps not in VALID_FPS:
-        raise RecordError(f"bad --fps {args.fps}: the 50 Hz control loop needs one of {VALID_FPS} (default 10)")
+    if args.frames is not None and args.frames < 1:
+        raise RecordError(f"bad --frames {args.frames}: give at least 1 (or leave it out for the task's default)")
     if args.seed < 0:
         raise RecordError(f"bad --seed {args.seed}: seeds are >= 0")
-    try:
-        args.image_size = parse_image_size(args.image_size)
-    except ValueError as error:
-        raise RecordError(str(error)) from None
     args.repo_id = args.repo_id or f"local/torcs_{args.task}"
     try:
         check_repo_id(args.repo_id)
@@ -77,57 +76,83 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         from lerobot.utils.constants import HF_LEROBOT_HOME
 
         args.root = HF_LEROBOT_HOME / args.repo_id
-    args.root = args.root.resolve()
-    if args.root.exists() and not args.resume:
-        raise RecordError(f"{args.root} already exists: pass --resume to add to it, or choose another --root")
-    if args.root.exists():
-        check_resumable(args)
+    args.root = args.root.expanduser().resolve()
+    check_root(args.root, args.resume)
+
+    from torcs_lerobot.driving import control_steps_per_frame
+    from torcs_lerobot.envs.backends import BACKENDS
+    from torcs_lerobot.experts import EXPERT_KINDS
+    from torcs_lerobot.tasks import TASKS, task_spec
+    from torcs_recording.schema import parse_image_size
+    from torcs_recording.store import has_dataset, read_recording_info
+
+    if args.task not in TASKS:
+        raise RecordError(f"unknown --task {args.task!r}: choose one of {', '.join(TASKS)}")
+    args.spec = task_spec(args.task)
+    choice_lists = {"backend": BACKENDS, "expert": EXPERT_KINDS}
+    if args.camera is not None:
+        from torcs_lerobot.envs.torcs_env import CAMERAS
+
+        choice_lists["camera"] = CAMERAS
+    for name, choices in choice_lists.items():
+        value = getattr(args, name)
+        if value is not None and value not in choices:
+            raise RecordError(f"unknown --{name} {value!r}: choose one of {', '.join(choices)}")
+    if args.image_size is not None:
+        try:
+            args.image_size = parse_image_size(args.image_size)
+        except ValueError as error:
+            raise RecordError(str(error)) from None
+    recorded = read_recording_info(args.root) if args.resume and has_dataset(args.root) else {}
+    defaults = {**DEFAULTS, "image_size": parse_image_size(DEFAULTS["image_size"]), "frames": args.spec.frames,
+                "fps": args.spec.fps}
+    for key, option in RESUME_SETTINGS.items():
+        given, before = getattr(args, key), recorded.get(key, DEFAULTS.get(key) if recorded else None)
+        if key == "image_size" and before is not None:
+            before = tuple(before)
+        if given is not None and before is not None and given != before:
+            raise RecordError(
+                f"--resume: {args.root} was recorded with {option} {show(before)}, not {show(given)}: "
+                f"pass {option} {show(before)} (or leave it out), or choose another --root"
+            )
+        setattr(args, key, given if given is not None else before if before is not None else defaults[key])
+    try:
+        control_steps_per_frame(args.fps)
+    except ValueError as error:
+        raise RecordError(f"bad --fps {args.fps}: {error}") from None
     return args
 
 
-def open_store(args: argparse.Namespace):
-    """Create the dataset, or reopen (and repair) it for --resume."""
-    from torcs_recording.schema import VIDEO_CODEC, dataset_features
-    from torcs_recording.store import EpisodeStore
-
-    recording = {
-        "task": args.task, "task_text": args.spec.description, "label_names": list(args.spec.labels),
-        "fps": args.fps, "frames": args.frames, "image_size": list(args.image_size), "backend": args.backend,
-        "expert": args.expert, "track": args.spec.track, "control_steps_per_frame": CONTROL_HZ // args.fps,
-        "codec": VIDEO_CODEC, "discarded": [],
-    }  # fmt: skip
-    if (args.root / "meta" / "info.json").exists():
-        return EpisodeStore.open(args.root, args.repo_id)
-    if args.root.exists():
-        args.root.rmdir()  # an empty folder (checked in resolve); LeRobotDataset.create wants a fresh one
-    return EpisodeStore.create(args.root, args.repo_id, args.fps, dataset_features(args.image_size), recording)
+def show(value) -> str:
+    """A setting as it is written on the command line (an image size as HEIGHTxWIDTH)."""
+    return "x".join(map(str, value)) if isinstance(value, tuple) else str(value)
 
 
-def check_resumable(args: argparse.Namespace) -> None:
-    """--resume appends only to a dataset recorded the same way."""
-    from torcs_recording.store import read_recording_info
+def check_root(root: Path, resume: bool) -> None:
+    """A --root that can hold the dataset, before any backend starts: one line naming the fix."""
+    from torcs_recording.store import has_dataset, is_leftover_only
 
-    if not (args.root / "meta" / "info.json").exists():
-        if any(args.root.iterdir()):
-            raise RecordError(f"{args.root} is not a LeRobot dataset: choose another --root")
-        return
-    existing = read_recording_info(args.root)
-    wanted = {"task": args.task, "fps": args.fps, "image_size": list(args.image_size)}
-    for key, value in wanted.items():
-        if existing.get(key) != value:
-            raise RecordError(
-                f"--resume: {args.root} was recorded with {key}={existing.get(key)}, not {value}: "
-                f"pass the same --{key.replace('_', '-')} or choose another --root"
-            )
+    if root.exists() and not root.is_dir():
+        raise RecordError(f"--root {root} is a file: give a folder for the dataset")
+    if root.exists() and any(root.iterdir()) and not is_leftover_only(root):
+        if not resume:
+            raise RecordError(f"{root} already exists: pass --resume to add to it, or choose another --root")
+        if not has_dataset(root):
+            raise RecordError(f"{root} is not a LeRobot dataset (no meta/info.json): choose another --root")
+    existing = next(folder for folder in (root, *root.parents) if folder.exists())
+    if not existing.is_dir():
+        raise RecordError(f"--root {root}: {existing} is a file, not a folder: choose another --root")
+    try:
+        tempfile.TemporaryDirectory(dir=existing).cleanup()
+    except OSError as error:
+        raise RecordError(
+            f"--root {root}: cannot write in {existing} ({error.strerror}): choose a --root in a folder you can write"
+        ) from None
 
 
-def next_seed(args: argparse.Namespace) -> int:
-    """--seed, or with --resume one past every seed the dataset already tried (kept or discarded)."""
-    from torcs_recording.store import read_episode_sidecar, read_recording_info
-
-    tried = [record["seed"] for record in read_episode_sidecar(args.root)]
-    tried += [entry["seed"] for entry in read_recording_info(args.root).get("discarded", [])]
-    return max([args.seed - 1, *tried]) + 1
+def continue_command(args: argparse.Namespace) -> str:
+    """The command that continues this run: every option it was given, plus --resume."""
+    return shlex.join(["torcs-record", *args.argv, *([] if args.resume else ["--resume"])])
 
 
 class StopBetweenFrames:
@@ -139,7 +164,7 @@ class StopBetweenFrames:
         self.signum: int | None = None
         self._previous: dict[int, object] = {}
 
-    def __enter__(self) -> "StopBetweenFrames":
+    def __enter__(self) -> StopBetweenFrames:
         if threading.current_thread() is threading.main_thread():  # signal handlers live in the main thread
             self._previous = {sig: signal.signal(sig, self._request) for sig in (signal.SIGINT, signal.SIGTERM)}
         return self
@@ -163,13 +188,33 @@ class StopBetweenFrames:
         return 128 + (self.signum or signal.SIGINT)
 
 
+def quiet_datasets(as_command: bool) -> None:
+    """One progress bar, ours: no `datasets` "Map" bar per saved episode. LeRobot's
+    `SuppressProgressBars` re-enables datasets' bars when it exits, so a command sets the environment
+    variable, which datasets reads on import and which has priority over code. Called in-process
+    (tests, scripts), it only switches them off and leaves the process's environment alone."""
+    if as_command and "datasets" not in sys.modules:
+        os.environ.setdefault("HF_DATASETS_DISABLE_PROGRESS_BARS", "1")
+        warnings.filterwarnings("ignore", message="Cannot enable progress bars")  # LeRobot tries after each save
+    else:
+        import datasets
+
+        datasets.disable_progress_bars()
+
+
 def main(argv: list[str] | None = None) -> int:
+    as_command, argv = argv is None, sys.argv[1:] if argv is None else [str(arg) for arg in argv]
     args = build_parser().parse_args(argv)
+    args.argv = argv
     try:
+        quiet_datasets(as_command)
         return record(resolve(args))
     except RecordError as error:
         print(f"torcs-record: error: {error}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:  # during start-up (loading the simulator, reaching the backend) or a second Ctrl-C
+        print("torcs-record: interrupted; every saved episode is kept", file=sys.stderr)
+        return 128 + signal.SIGINT
 
 
 def record(args: argparse.Namespace) -> int:
@@ -177,62 +222,66 @@ def record(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from torcs_lerobot.scr import ScrError
-
     from torcs_recording.cards import write_card
     from torcs_recording.recorder import EpisodeRecorder, RecordingSummary, record_episodes
-    from torcs_recording.store import read_recording_info, write_recording_info
+    from torcs_recording.store import has_dataset, note_discarded, open_store
 
     backend_kwargs = {"host": args.host, "port": args.port} if args.backend == "scr" else {}
-    recorder = EpisodeRecorder(args.task, args.frames, args.fps, args.backend, args.expert, args.image_size,
-                               backend_kwargs)
-    first_seed = next_seed(args)
+    try:  # the env checks the combination (e.g. --camera torcs needs --backend torcs) before any backend starts
+        recorder = EpisodeRecorder(args.task, args.frames, args.fps, args.backend, args.expert, args.image_size,
+                                   backend_kwargs, camera=args.camera)
+    except ValueError as error:
+        raise RecordError(str(error).splitlines()[0]) from None
+    stop, backend_failure = StopBetweenFrames(), None
     try:
-        recorder.begin(first_seed)  # reaches the SCR server / TORCS before anything is written
-    except Exception as error:
-        recorder.close()
-        message = str(error).splitlines()[0] if str(error) else type(error).__name__
-        raise RecordError(f"cannot start the {args.backend} backend: {message}") from None
-    created = not args.root.exists()
-    store = open_store(args)
-    summary = RecordingSummary(args.root)
-    todo = max(args.episodes - store.num_episodes, 0)
-    bar = tqdm(total=todo * args.frames, unit="frame", desc=f"recording {args.task}", dynamic_ncols=True)
+        first_seed = next_seed(args)
+        try:
+            recorder.begin(first_seed)  # reaches the SCR server / TORCS before anything is written
+        except Exception as error:
+            message = str(error).splitlines()[0] if str(error) else type(error).__name__
+            raise RecordError(f"cannot start the {args.backend} backend: {message}") from None
+        with stop:  # from here a Ctrl-C stops at the next frame: the dataset is never left half-created
+            created = not has_dataset(args.root)  # a new dataset (or the leftovers of one that kept nothing)
+            store = open_store(args.root, args.repo_id, recording_settings(args))
+            for fix in store.repairs:
+                print(f"repair: {fix}", flush=True)
+            summary = RecordingSummary(args.root)
+            todo = max(args.episodes - store.num_episodes, 0)
+            bar = tqdm(total=todo * args.frames, unit="frame", desc=f"recording {args.task}", dynamic_ncols=True)
 
-    def on_episode(result) -> None:
-        if not result.kept:
-            bar.update(-result.frames)  # those frames were dropped: record them again
-            info = read_recording_info(args.root)
-            info["discarded"] = [*info.get("discarded", []), {"seed": result.seed, "reason": result.reason}]
-            write_recording_info(args.root, info)
-        bar.set_postfix(kept=len(summary.kept), discarded=len(summary.discarded))
+            def on_episode(result) -> None:
+                if not result.kept:
+                    bar.update(-result.frames)  # those frames were dropped: record them again
+                    note_discarded(args.root, result.seed, result.reason)
+                bar.set_postfix(kept=len(summary.kept), discarded=len(summary.discarded))
 
-    def on_frame() -> None:
-        bar.update(1)
-        stop.check()
+            def on_frame() -> None:
+                bar.update(1)
+                stop.check()
 
-    backend_failure, stop = None, StopBetweenFrames()
-    try:
-        with stop:
-            record_episodes(recorder, store, args.episodes, first_seed, summary, on_frame, on_episode)
-    except KeyboardInterrupt:
-        summary.interrupted = True
-    except (ScrError, OSError) as error:  # the server went away mid-recording: keep what was saved
-        summary.interrupted = True
-        backend_failure = f"the {args.backend} backend failed: {str(error).splitlines()[0]}"
+            try:
+                stop.check()
+                record_episodes(recorder, store, args.episodes, first_seed, summary, on_frame, on_episode)
+            except KeyboardInterrupt:
+                summary.interrupted = True
+            except (ScrError, OSError) as error:  # the server went away mid-recording: keep what was saved
+                summary.interrupted = True
+                backend_failure = f"the {args.backend} backend failed: {str(error).splitlines()[0]}"
+            finally:
+                bar.close()
+                store.close()  # drops the episode in progress, keeps every saved one
+                if created and store.num_episodes == 0:
+                    shutil.rmtree(args.root, ignore_errors=True)  # nothing was kept: leave no empty dataset behind
     finally:
-        bar.close()
-        store.close()  # drops the episode in progress, keeps every saved one
         recorder.close()
-        if created and store.num_episodes == 0:
-            shutil.rmtree(args.root)  # nothing was kept: leave no empty dataset behind
     if store.num_episodes:
         write_card(args.root, args.repo_id)
     print("\n".join(summary.lines()))
     if summary.interrupted:
-        resume = f"torcs-record --task {args.task} --root {args.root} --resume"
         if backend_failure:
-            raise RecordError(f"{backend_failure}; the saved episodes are kept: fix the backend, then {resume}")
-        print(f"continue with: {resume}")
+            raise RecordError(f"{backend_failure}; the saved episodes are kept: fix the backend, then "
+                              f"{continue_command(args)}")
+        print(f"continue with: {continue_command(args)}")
         return stop.exit_code
     if args.push:
         from torcs_recording.hub import HubError, push
@@ -242,6 +291,29 @@ def record(args: argparse.Namespace) -> int:
         except HubError as error:
             raise RecordError(f"{error} (the dataset is saved at {args.root}; push it with torcs-hub push)") from None
     return 0
+
+
+def recording_settings(args: argparse.Namespace) -> dict:
+    """meta/torcs_recording.json of a new dataset: how it was recorded and what its labels mean."""
+    from torcs_lerobot.driving import control_steps_per_frame
+    from torcs_recording.schema import VIDEO_CODEC
+
+    return {
+        "task": args.task, "task_text": args.spec.description, "label_names": list(args.spec.labels),
+        "fps": args.fps, "frames": args.frames,
+        "image_size": list(args.image_size), "backend": args.backend, "expert": args.expert, "camera": args.camera,
+        "track": args.spec.track, "control_steps_per_frame": control_steps_per_frame(args.fps), "codec": VIDEO_CODEC,
+        "discarded": [],
+    }  # fmt: skip
+
+
+def next_seed(args: argparse.Namespace) -> int:
+    """--seed, or with --resume one past every seed the dataset already tried (kept or discarded)."""
+    from torcs_recording.store import read_episode_sidecar, read_recording_info
+
+    tried = [record["seed"] for record in read_episode_sidecar(args.root)]
+    tried += [entry["seed"] for entry in read_recording_info(args.root).get("discarded", [])]
+    return max([args.seed - 1, *tried]) + 1
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ Policies are model repos: a folder with config.json and model.safetensors.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import subprocess
@@ -23,7 +24,7 @@ import tempfile
 from pathlib import Path
 
 DATASET_TAG = "v3.0"  # LeRobot's CODEBASE_VERSION: what LeRobotDataset pulls by default
-LEFT_OUT = ["images/", "tmp*/", "*.tmp"]
+LEFT_OUT = ["images/", "tmp*/", "*.tmp", ".staging/", "damaged/"]  # what no loader reads: temp and set-aside files
 POLICY_FILES = ("config.json", "model.safetensors")
 REPO_ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,95}/[A-Za-z0-9][A-Za-z0-9_.-]{0,95}")
 GIT_IDENTITY = ["-c", "user.name=torcs-hub", "-c", "user.email=torcs-hub@localhost"]
@@ -146,10 +147,8 @@ def http_push(root: Path, repo_id: str, *, repo_type: str, private: bool | None)
             if repo_type == "dataset":
                 from huggingface_hub.errors import RevisionNotFoundError
 
-                try:
+                with contextlib.suppress(RevisionNotFoundError):
                     api.delete_tag(repo_id, tag=DATASET_TAG, repo_type=repo_type)
-                except RevisionNotFoundError:
-                    pass
                 api.create_tag(repo_id, tag=DATASET_TAG, repo_type=repo_type)
     except Exception as error:  # huggingface_hub raises many kinds; the endpoint is the common fix
         raise HubError(

@@ -15,14 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from torcs_lerobot.driving import CONTROL_HZ, VALID_FPS
+from torcs_recording.errors import RecordError
 from torcs_recording.schema import Frame
 
 MAX_FAILURES_IN_A_ROW = 10
-
-
-class RecordError(RuntimeError):
-    """Recording cannot go on; the message names the fix (exit code 2 on the command line)."""
 
 
 @dataclass
@@ -49,7 +45,12 @@ class Timings:
 
 @dataclass
 class EpisodeRecorder:
-    """Drives one task with one expert on one backend; `record` adds one judged episode."""
+    """Drives one task with one expert on one backend; `record` adds one judged episode.
+
+    Everything it knows of the race comes through the env's API: observations, `render()` and the
+    per-step `info["state"]` (rebuilt into `DrivingView`s for the expert and the judge), never
+    `env.unwrapped`, so the same loop runs over any wrapper or a vector env's sub-env.
+    """
 
     task: str
     frames: int
@@ -58,84 +59,97 @@ class EpisodeRecorder:
     expert: str = "scripted"
     image_size: tuple[int, int] = (110, 200)
     backend_kwargs: dict = field(default_factory=dict)
+    camera: str = "ours"
     timings: Timings = field(default_factory=Timings)
 
     def __post_init__(self) -> None:
         import gymnasium as gym
 
         import torcs_lerobot  # noqa: F401  (registers the env)
+        from torcs_lerobot.driving import control_steps_per_frame
         from torcs_lerobot.experts import make_expert
 
-        if self.fps not in VALID_FPS:
-            raise RecordError(f"bad --fps {self.fps}: the 50 Hz control loop needs one of {VALID_FPS} (default 10)")
+        try:
+            steps = control_steps_per_frame(self.fps)
+        except ValueError as error:
+            raise RecordError(f"bad --fps {self.fps}: {error}") from None
         self.env = gym.make(
             "torcs_lerobot/Torcs-v0",
             task=self.task,
             backend=self.backend,
             image_size=self.image_size,
-            control_steps_per_step=CONTROL_HZ // self.fps,
+            control_steps_per_step=steps,
             observe_image=False,  # rendered here, to time it apart from the simulation
             render_mode="rgb_array",
             backend_kwargs=self.backend_kwargs,
+            camera=self.camera,
         )
         self.driver = make_expert(self.expert, self.task)
 
-    def begin(self, seed: int) -> dict:
-        """Reset into the episode of `seed`. Called once before the dataset is created, it reaches a
-        remote backend before anything is written; `record` calls it again right before driving,
-        since a real-time SCR server does not wait while the dataset is being set up."""
-        observation, _ = self._timed("simulation", lambda: self.env.reset(seed=seed))
-        return observation
+    def begin(self, seed: int):
+        """Reset into the episode of `seed`; returns (observation, scenario, first view). Called once
+        before the dataset is created, it reaches a remote backend before anything is written;
+        `record` calls it again right before driving, since a real-time SCR server does not wait
+        while the dataset is being set up."""
+        from torcs_lerobot.driving import DrivingView
+        from torcs_lerobot.tasks import make_scenario
+        from torcs_lerobot.tracks import load_track
+
+        scenario = make_scenario(self.task, seed)  # given to the env, so the judge sees the very same one
+        observation, info = self._timed("simulation", self.env.reset, seed=seed, options={"scenario": scenario})
+        return observation, scenario, DrivingView.from_state(info["state"], load_track(scenario.track))
 
     def record(self, store, seed: int, on_frame: Callable[[], None] = lambda: None) -> EpisodeResult:
         """Record one episode into `store`; saved if the expert succeeded, else discarded."""
+        from torcs_lerobot.driving import DrivingView
         from torcs_lerobot.evaluation import judge_episode
-        from torcs_lerobot.tasks import label_text
+        from torcs_lerobot.tasks import family_text
 
-        observation = self.begin(seed)
-        env = self.env.unwrapped
-        self.driver.reset(env.scenario, env.view)
-        views = [env.view]
-        failure = ""
+        observation, scenario, view = self.begin(seed)
+        self.driver.reset(scenario, view)
+        views, failure, text = [view], "", family_text(self.task)  # the family only: the side is the label's
+        low, high = self.env.action_space.low, self.env.action_space.high
         for _ in range(self.frames):
-            view = env.view
             image = self._timed("rendering", self.env.render)
-            control = self._timed("expert", lambda: self.driver.act(view))
-            label = int(self.driver.label(view))
-            action = np.clip(np.array([control.steer, control.accel, control.brake], dtype=np.float32),
-                             env.action_space.low, env.action_space.high)
-            frame = Frame(image, observation["agent_pos"], observation["sensors"], action, label,
-                          label_text(self.task, label))
-            self._timed("encoding", lambda: store.add_frame(frame.as_lerobot()))
+            control = self._timed("expert", self.driver.act, view)
+            action = np.clip(np.array([control.steer, control.accel, control.brake], dtype=np.float32), low, high)
+            frame = Frame(image, observation["agent_pos"], observation["sensors"], action,
+                          int(self.driver.label(view)), text)
+            self._timed("encoding", store.add_frame, frame.as_lerobot())
             on_frame()
-            observation, _, terminated, truncated, info = self._timed("simulation", lambda: self.env.step(action))
-            views.append(env.view)
+            observation, _, terminated, truncated, info = self._timed("simulation", self.env.step, action)
+            view = DrivingView.from_state(info["state"], view.track)
+            views.append(view)
             if terminated or truncated:
-                failure = ", ".join(info["events"]) or "episode ended early"
+                failure = ", ".join(info.get("failures") or info.get("events") or []) or "episode ended early"
                 break
-        outcome = judge_episode(self.task, env.scenario, views)
+        outcome = judge_episode(self.task, scenario, views)
         if failure or not outcome.success:
             store.discard_episode()
             return EpisodeResult(seed, False, failure or outcome.reason, len(views) - 1)
-        self._timed("saving", lambda: store.save_episode(self.episode_metadata(env.scenario, seed)))
+        metadata = self.episode_metadata(scenario, seed, views)
+        self._timed("saving", store.save_episode, metadata)
         return EpisodeResult(seed, True, outcome.reason, self.frames)
 
-    def episode_metadata(self, scenario, seed: int) -> dict:
+    def episode_metadata(self, scenario, seed: int, views) -> dict:
         """What the sidecar keeps per episode (it survives LeRobot's dataset tools)."""
-        from torcs_lerobot.tasks import subtask_id, task_label
+        from torcs_lerobot.evaluation import behaviour_of
+        from torcs_lerobot.tasks import family_of, subtask_id, task_label
 
         metadata = {"task": self.task, "seed": seed, "track": scenario.track, "backend": self.backend,
-                    "expert": self.expert, "frames": self.frames, "scenario": scenario.name}
+                    "expert": self.expert, "camera": self.camera, "frames": self.frames, "scenario": scenario.name}
         if self.task == "mixed":
             subtasks = list(scenario.subtasks)
             metadata.update(label=[subtask_id(name) for name in subtasks], subtasks=subtasks)
+        elif self.task == family_of(self.task) in ("pass", "turn"):  # no side asked: the one driven
+            metadata["label"] = behaviour_of(self.task, views)
         else:
             metadata["label"] = task_label(self.task)
         return metadata
 
-    def _timed(self, stage: str, call: Callable):
+    def _timed(self, stage: str, call: Callable, *args, **kwargs):
         start = time.perf_counter()
-        result = call()
+        result = call(*args, **kwargs)
         setattr(self.timings, stage, getattr(self.timings, stage) + time.perf_counter() - start)
         return result
 

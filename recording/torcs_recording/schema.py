@@ -8,6 +8,7 @@ evaluation.
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +21,8 @@ STATE_KEY = "observation.state"
 SENSORS_KEY = "observation.sensors"
 ACTION_KEY = "action"
 LABEL_KEY = "latent_label"
+LABEL_USE = ("evaluation only: the latent mode (side or lane) the expert drove; no policy input, and the "
+             "per-frame task text names only the family")
 
 # `observation.state` is the env's `agent_pos` (speeds in km/h as SCR reports them), named as the env names it.
 STATE_NAMES = AUX_NAMES
@@ -45,15 +48,21 @@ def parse_image_size(text: str) -> tuple[int, int]:
     return height, width
 
 
-def dataset_features(image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE) -> dict[str, dict]:
-    """Feature specs for `LeRobotDataset.create` (video shape HWC, names ending in `channels`)."""
+def dataset_features(image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE,
+                     label_names: Sequence[str] = ()) -> dict[str, dict]:
+    """Feature specs for `LeRobotDataset.create` (video shape HWC, names ending in `channels`).
+
+    `latent_label` carries what its values mean in meta/info.json: `info.labels` maps each id to
+    its meaning (e.g. {"0": "pass right", "1": "pass left"}), beside a note that it is evaluation only.
+    """
     height, width = image_size
+    label_info = {"labels": {str(index): name for index, name in enumerate(label_names)}, "use": LABEL_USE}
     return {
         IMAGE_KEY: {"dtype": "video", "shape": (height, width, 3), "names": ["height", "width", "channels"]},
         STATE_KEY: {"dtype": "float32", "shape": (len(STATE_NAMES),), "names": STATE_NAMES},
         SENSORS_KEY: {"dtype": "float32", "shape": (len(SCR_VECTOR_NAMES),), "names": list(SCR_VECTOR_NAMES)},
         ACTION_KEY: {"dtype": "float32", "shape": (len(ACTION_NAMES),), "names": ACTION_NAMES},
-        LABEL_KEY: {"dtype": "int64", "shape": (1,), "names": ["label"]},
+        LABEL_KEY: {"dtype": "int64", "shape": (1,), "names": ["label"], "info": label_info},
     }
 
 

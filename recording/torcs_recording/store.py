@@ -31,7 +31,7 @@ RECORDING_INFO = "meta/torcs_recording.json"
 STAGING = ".staging"  # the episode being written; published into the root once complete
 COMPLETE = "COMPLETE"  # in STAGING: that episode is saved and finalized, so publish it
 DAMAGED = "damaged"  # what repair() could not read, moved aside under its relative path
-# meta/ files a save rewrites (staged as copies); meta/episodes files are only ever added (staged as links).
+# meta/ files a save rewrites, staged as copies (meta/episodes files are only ever added: the last one is linked).
 REWRITTEN_META = ("meta/info.json", "meta/stats.json", "meta/tasks.parquet", EPISODES_SIDECAR)
 _FILE_NAME = re.compile(r"chunk-(\d+)/file-(\d+)\.\w+$")
 
@@ -171,13 +171,15 @@ class EpisodeStore:
             if (self.root / relative).exists():
                 (staging / relative).parent.mkdir(parents=True, exist_ok=True)
                 shutil.copy2(self.root / relative, staging / relative)
-        for path in (self.root / "meta" / "episodes").rglob("*.parquet"):
-            target = staging / path.relative_to(self.root)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            try:
-                os.link(path, target)
-            except OSError:  # a file system without hard links
-                shutil.copy2(path, target)
+        # LeRobot continues from the last episode's row only, and loading rows costs more the more
+        # there are: the staging copy links just the file that holds the last episode.
+        last = max((self.root / "meta" / "episodes").glob("*/*.parquet"), key=_indices)
+        target = staging / last.relative_to(self.root)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            os.link(last, target)
+        except OSError:  # a file system without hard links
+            shutil.copy2(last, target)
         return LeRobotDataset.resume(self.repo_id, root=staging, rgb_encoder=video_encoder(), streaming_encoding=True)
 
 
@@ -298,7 +300,8 @@ def _reconcile(root: Path) -> list[str]:
                     claimed_videos.setdefault(video, old)
             found.append((old, path, frames, row))
         if not videos_ok:
-            videos = [root / info.video_path.format(video_key=k, chunk_index=chunk, file_index=file) for k in video_keys]
+            videos = [root / info.video_path.format(video_key=key, chunk_index=chunk, file_index=file)
+                      for key in video_keys]
             fixes.append(_move_aside(root, path, "its video is missing or unreadable"))
             fixes += [_move_aside(root, video, "a damaged video") for video in videos if video.exists()]
             continue
@@ -337,7 +340,8 @@ def _renumber(path: Path, frames, episode_index: int, start: int):
     n = len(frames)
     for name, values in (("episode_index", np.full(n, episode_index)), ("index", np.arange(start, start + n))):
         position = frames.schema.get_field_index(name)
-        frames = frames.set_column(position, frames.schema.field(name), pa.array(values, frames.schema.field(name).type))
+        field = frames.schema.field(name)
+        frames = frames.set_column(position, field, pa.array(values, field.type))
     temporary = path.with_name(path.name + ".tmp")
     pq.write_table(frames, temporary)
     os.replace(temporary, path)
