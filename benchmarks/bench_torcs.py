@@ -220,7 +220,8 @@ def _fidelity() -> dict:
         result[name] = {
             "acceleration_tl_street_shared_gearbox": _full_throttle(name, "tl-street", 14.0),
             "acceleration_tl_street_upshift_only": _full_throttle(name, "tl-street", 14.0, shared_gearbox=False),
-            "top_speed_michigan_kmh": _full_throttle(name, "oval/michigan", 60.0, shared_gearbox=False)["top_speed_kmh"],
+            "top_speed_michigan_kmh": _full_throttle(name, "oval/michigan", 60.0,
+                                                     shared_gearbox=False)["top_speed_kmh"],
             "lap_time_s": {track: _lap_time(name, track) for track in ("road/g-track-1", "tl-corners")},
             "lateral_step_0.05_at_20_m_s": _lateral_step(name),
             "brake_distance_from_30_m_s_m": _brake_distance_m(name),
@@ -244,7 +245,8 @@ def _relative_differences(torcs: dict, embedded: dict) -> dict:
                                               embedded["acceleration_tl_street_shared_gearbox"]["zero_to_100_s"])
     diffs["speed_after_14_s_flat"] = rel(torcs[accel]["speed_kmh_each_s"][-1], embedded[accel]["speed_kmh_each_s"][-1])
     lateral = "lateral_step_0.05_at_20_m_s"
-    diffs["yaw_rate_after_1s"] = rel(torcs[lateral]["yaw_rate_after_1s_deg_s"], embedded[lateral]["yaw_rate_after_1s_deg_s"])
+    diffs["yaw_rate_after_1s"] = rel(torcs[lateral]["yaw_rate_after_1s_deg_s"],
+                                     embedded[lateral]["yaw_rate_after_1s_deg_s"])
     diffs["brake_distance"] = rel(torcs["brake_distance_from_30_m_s_m"], embedded["brake_distance_from_30_m_s_m"])
     diffs["lap_times_and_top_speed_within_target"] = all(
         value is not None and abs(value) <= FIDELITY_TARGET for value in headline.values())

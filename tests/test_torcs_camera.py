@@ -147,3 +147,30 @@ def test_env_observes_torcs_frames():
             observation, *_ = env.step(np.array([0.0, 0.5, 0.0], dtype=np.float32))
     finally:
         env.close()
+
+
+def test_race_end_in_gui_mode_sends_shutdown_and_exits():
+    """TORCS's GUI would go on to its results menus and wait for a key: our robot ends the process."""
+    from torcs_lerobot.scr import ScrClient
+    from torcs_lerobot.scr.client import ScrShutdown
+    from torcs_lerobot.sim import CarSpawn, Scenario
+    from torcs_lerobot.torcs import TorcsInstance, race_for_scenario, race_track
+    from torcs_lerobot.tracks import load_track
+
+    track = load_track("tl-street")
+    scenario = Scenario(track="tl-street", ego=CarSpawn(s=track.length - 20.0, lateral=0.0, speed=0.0))
+    race = race_for_scenario(scenario, race_track("tl-street"), track.length, track.width)
+    race.laps = 0  # the race ends when the ego crosses the start line
+    with TorcsInstance(camera=TorcsCamera()) as instance:
+        instance.launch(race)
+        pid = instance.pid
+        client = ScrClient(port=instance.port, timeout=10.0)
+        client.connect()
+        with pytest.raises(ScrShutdown):
+            for _ in range(1000):
+                client.step(CarControl(accel=1.0, gear=1))
+        client.close()
+        deadline = time.monotonic() + 5.0
+        while _alive(pid) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _alive(pid)

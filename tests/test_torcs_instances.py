@@ -59,7 +59,8 @@ def test_two_instances_race_in_parallel_on_their_own_ports():
     backends = [make_backend("torcs") for _ in range(2)]
     try:
         assert backends[0].port != backends[1].port
-        slow = Scenario(track="tl-street", ego=CarSpawn(s=100.0, lateral=0.0, speed=0.0), max_time=20.0, name="lap::seed=0")
+        slow = Scenario(track="tl-street", ego=CarSpawn(s=100.0, lateral=0.0, speed=0.0), max_time=20.0,
+                        name="lap::seed=0")
         traffic = Scenario(track="road/g-track-1", ego=CarSpawn(s=100.0, lateral=0.0, speed=0.0), max_time=20.0,
                            opponents=[OpponentPlan(CarSpawn(140.0, 0.0, 0.0), target_speed=5.0, lateral=0.0)],
                            name="lap::seed=0")

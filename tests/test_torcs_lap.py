@@ -73,7 +73,8 @@ def test_sensors_agree_with_the_embedded_simulator(torcs):
     assert np.all((rays >= 0) & (rays <= 200))
     # the rangefinder: angles clockwise from the car's axis (-45 = left), same edges as our geometry
     yaw = view.poses[0, 3]
-    expected = track.ray_distances(view.poses[0, 0], view.poses[0, 1], yaw - np.radians(np.asarray(SNAKEOIL_ANGLES, dtype=np.float64)))
+    angles = np.radians(np.asarray(SNAKEOIL_ANGLES, dtype=np.float64))
+    expected = track.ray_distances(view.poses[0, 0], view.poses[0, 1], yaw - angles)
     assert rays == pytest.approx(expected, rel=0.03, abs=0.3)
     assert rays[0] < rays[-1]                                           # the car is left of centre
     opponents = view.fields("opponents")
