@@ -1,67 +1,172 @@
-"""Embedded env throughput: steps/s state only and with the 110x200 camera, 1 process and 2-process async.
+"""Embedded env throughput against the bare simulator, and many envs stepping together.
 
-Targets (issue 2): >= 5,000 steps/s state only and >= 1,000 steps/s with the camera in one process.
-For scale: real TORCS through an SCR robot ~6,300 control steps/s state only; gym_torcs 5 Hz.
-One env step = one 20 ms control step (10 physics steps of 2 ms), actions from a fixed gentle policy.
+Overhead (one process): control steps/s of `gym.make('torcs_lerobot/Torcs-v0')` against the bare
+simulator doing the same driving, state only and with the 110x200 camera, at 50 Hz (1 control step
+per env step) and 10 Hz (5). The bare simulator: `Simulator.step` for each control step, reading
+the SCR sensors once per env step (what any user needs), and with the camera `CameraRenderer.render`
+once per env step. Both drive the same 500 control steps from the same reset (tl-street's straight,
+fixed action) in alternating rounds; the best round of each counts. Rates are per second of this
+process's CPU time (`time.process_time`), so other load on a shared machine does not skew them.
+Targets: env >= 0.8x the bare simulator in all four settings.
+
+Vector: env steps/s of `make_vector_env(N)` (our workers, shared memory) and of gymnasium's
+`AsyncVectorEnv` against one env in one process, all at 10 Hz with the camera, fixed action,
+autoreset; measured in alternating rounds, best of each. Target: N envs >= 1.5x one env on 2 cores.
 """
 
 from __future__ import annotations
 
+import os
 import time
+from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
 
 import torcs_lerobot  # noqa: F401  (registers the env)
 from torcs_lerobot.envs import ENV_ID
+from torcs_lerobot.envs.vector import make_vector_env
+from torcs_lerobot.render import CameraRenderer
+from torcs_lerobot.sim import CarControl, CarSpawn, Scenario, Simulator
+from torcs_lerobot.tracks import load_track
 
-TARGETS = {"state_only_steps_per_s": 5000, "camera_steps_per_s": 1000}
-ACTION = np.array([0.0, 0.4, 0.0], dtype=np.float32)
+TARGETS = {"env_vs_bare_simulator": 0.8, "vector_vs_one_env_2_cores": 1.5}
+SCENARIO = Scenario(track="tl-street", ego=CarSpawn(10.0, 0.0, 20.0), name="bench: tl-street straight")
+ACTION = np.array([0.0, 0.2, 0.0], dtype=np.float32)
+CONTROL = CarControl(steer=0.0, accel=0.2, brake=0.0)
+CONTROL_STEPS = 500  # per round: 10 s of driving on the 800 m straight
+ROUNDS = 7
+VECTOR_SECONDS = 1.5  # per loop and round
+VECTOR_ROUNDS = 3
 
 
-def _single(observe_image: bool, steps: int) -> float:
-    env = gym.make(ENV_ID, task="lap", observe_image=observe_image)
-    env.reset(seed=0)
-    for _ in range(50):  # warm-up: numba kernels compiled/loaded, caches filled
-        env.step(ACTION)
-    env.reset(seed=1)
-    done_steps, started = 0, time.perf_counter()
-    while done_steps < steps:
-        _, _, terminated, truncated, _ = env.step(ACTION)
-        done_steps += 1
+def _bare(control_steps_per_step: int, camera: bool) -> Callable[[], float]:
+    """CPU seconds for CONTROL_STEPS control steps of the bare simulator (+ camera), from a reset."""
+    track = load_track(SCENARIO.track)
+    sim = Simulator(track)
+    renderer = CameraRenderer(track, height=110, width=200) if camera else None
+
+    def measure() -> float:
+        sim.reset(SCENARIO)
+        started = time.process_time()
+        for _ in range(CONTROL_STEPS // control_steps_per_step):
+            for _ in range(control_steps_per_step):
+                sim.step(CONTROL)
+            sim.sensor_values()
+            if renderer is not None:
+                renderer.render(sim.car_poses(), sim.car_dims, 0)
+        return time.process_time() - started
+
+    return measure
+
+
+def _env(control_steps_per_step: int, camera: bool) -> Callable[[], float]:
+    env = gym.make(ENV_ID, task="lap", observe_image=camera, render_mode=None,
+                   control_steps_per_step=control_steps_per_step)
+
+    def measure() -> float:
+        env.reset(seed=0, options={"scenario": SCENARIO})
+        started = time.process_time()
+        for _ in range(CONTROL_STEPS // control_steps_per_step):
+            env.step(ACTION)
+        return time.process_time() - started
+
+    return measure
+
+
+def _overhead() -> dict:
+    settings = {f"{hz}hz_{kind}": (50 // hz, kind == "camera") for hz in (50, 10) for kind in ("state_only", "camera")}
+    loops = {name: (_bare(*setting), _env(*setting)) for name, setting in settings.items()}
+    for bare, env in loops.values():  # warm-up: numba kernels loaded, caches filled
+        bare(), env()
+    best = {name: [float("inf"), float("inf")] for name in loops}
+    for _ in range(ROUNDS):
+        for name, (bare, env) in loops.items():
+            best[name][0] = min(best[name][0], bare())
+            best[name][1] = min(best[name][1], env())
+    result = {}
+    for name, (bare_s, env_s) in best.items():
+        result[name] = {
+            "bare_simulator_control_steps_per_s": round(CONTROL_STEPS / bare_s),
+            "env_control_steps_per_s": round(CONTROL_STEPS / env_s),
+            "env_vs_bare": round(bare_s / env_s, 3),
+        }
+    return result
+
+
+def _vector_loops() -> dict[str, tuple[object, Callable[[], float]]]:
+    """name -> (env, measure): measure() steps for about VECTOR_SECONDS and gives env steps/s."""
+    kwargs = {"task": "lap", "observe_image": True, "render_mode": None, "control_steps_per_step": 5}
+
+    def stepping(step: Callable[[], object], num_envs: int) -> Callable[[], float]:
+        def measure() -> float:
+            steps, started = 0, time.perf_counter()
+            while (elapsed := time.perf_counter() - started) < VECTOR_SECONDS:
+                step()
+                steps += num_envs
+            return steps / elapsed
+
+        return measure
+
+    single = gym.make(ENV_ID, **kwargs)
+    single.reset(seed=0)
+
+    def single_step() -> None:
+        _, _, terminated, truncated, _ = single.step(ACTION)
         if terminated or truncated:
-            env.reset()
-    elapsed = time.perf_counter() - started
-    env.close()
-    return done_steps / elapsed
+            single.reset()
+
+    loops: dict[str, tuple[object, Callable[[], float]]] = {"one_env": (single, stepping(single_step, 1))}
+    for num_envs in (2, 4):
+        ours = make_vector_env(num_envs, num_workers=min(2, num_envs), **kwargs)
+        ours.reset(seed=0)
+        actions = np.tile(ACTION, (num_envs, 1))
+        loops[f"ours_{num_envs}_envs_2_workers"] = (ours, stepping(lambda e=ours, a=actions: e.step(a), num_envs))
+    async_envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"},
+                              **kwargs)
+    async_envs.reset(seed=0)
+    loops["gymnasium_async_2_envs"] = (async_envs, stepping(lambda: async_envs.step(np.tile(ACTION, (2, 1))), 2))
+    return loops
 
 
-def _vector(observe_image: bool, steps: int, num_envs: int = 2) -> float:
-    envs = gym.make_vec(
-        ENV_ID, num_envs=num_envs, vectorization_mode="async", vector_kwargs={"context": "spawn"},
-        task="lap", observe_image=observe_image,
-    )
-    envs.reset(seed=0)
-    actions = np.tile(ACTION, (num_envs, 1))
-    for _ in range(50):
-        envs.step(actions)
-    started = time.perf_counter()
-    for _ in range(steps):
-        envs.step(actions)  # vector envs autoreset
-    elapsed = time.perf_counter() - started
-    envs.close()
-    return steps * num_envs / elapsed
+def _vector() -> dict:
+    loops = _vector_loops()
+    try:
+        best = dict.fromkeys(loops, 0.0)
+        for _, measure in loops.values():
+            measure()  # warm-up
+        for _ in range(VECTOR_ROUNDS):
+            for name, (_, measure) in loops.items():
+                best[name] = max(best[name], measure())
+    finally:
+        for env, _ in loops.values():
+            env.close()
+    one = best["one_env"]
+    return {
+        "env_steps_per_s": {name: round(rate, 1) for name, rate in best.items()},
+        "vs_one_env": {name: round(rate / one, 3) for name, rate in best.items() if name != "one_env"},
+    }
 
 
 def run() -> dict:
-    state = _single(observe_image=False, steps=20000)
-    camera = _single(observe_image=True, steps=4000)
+    overhead = _overhead()
+    vector = _vector()
+    ours = [ratio for name, ratio in vector["vs_one_env"].items() if name.startswith("ours")]
     return {
-        "state_only_steps_per_s": round(state),
-        "camera_steps_per_s": round(camera),
-        "async2_state_only_steps_per_s": round(_vector(False, 10000)),
-        "async2_camera_steps_per_s": round(_vector(True, 2000)),
+        "overhead": overhead,
+        "vector_10hz_camera": vector,
+        "cores": len(os.sched_getaffinity(0)),
+        "load_average_1min_at_end": round(os.getloadavg()[0], 2),
         "targets": TARGETS,
-        "meets_targets": state >= TARGETS["state_only_steps_per_s"] and camera >= TARGETS["camera_steps_per_s"],
-        "how": "gym.make('torcs_lerobot/Torcs-v0', task='lap'), 1 control step per env step, fixed action",
+        "meets_targets": {
+            "env_vs_bare_simulator": min(r["env_vs_bare"] for r in overhead.values()) >= TARGETS["env_vs_bare_simulator"],
+            "vector_vs_one_env_2_cores": max(ours) >= TARGETS["vector_vs_one_env_2_cores"],
+        },
+        "how": __doc__.split("\n\n", 1)[1].replace("\n", " "),
     }
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(), indent=2))

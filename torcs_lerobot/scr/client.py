@@ -7,7 +7,6 @@ race (`***restart***`) expects a fresh identification; `***shutdown***` ends the
 
 from __future__ import annotations
 
-import dataclasses
 import socket
 import time
 from collections.abc import Sequence
@@ -126,7 +125,8 @@ class ScrClient:
         state = self.first_state()
         if control.gear is None:
             gear = automatic_gear(int(state["gear"][0]), state["rpm"][0] / 10.0, state["speedX"][0] / 3.6)
-            control = dataclasses.replace(control, gear=gear)
+            control = CarControl(steer=control.steer, accel=control.accel, brake=control.brake, gear=gear,
+                                 clutch=control.clutch, focus=control.focus, meta=control.meta)  # replace() costs 10x
         self._send(encode_action(control))
         self._state = None
         self.race_restarted = False

@@ -2,10 +2,17 @@
 
 from __future__ import annotations
 
+from numba import njit
+
 from torcs_lerobot.sim.dynamics import auto_gear
 from torcs_lerobot.sim.params import CarParams
 
-_DEFAULT_CAR = CarParams().to_record()[0]
+_DEFAULT_CARS = CarParams().to_record()  # a (1,) array: numba types an array argument far faster than a record
+
+
+@njit(cache=True)
+def _auto_gear_of(cars, index: int, gear: int, rads: float, speed: float) -> int:
+    return auto_gear(cars[index], gear, rads, speed)
 
 
 def automatic_gear(gear: int, rpm_rad_s: float, speed: float, car: CarParams | None = None) -> int:
@@ -13,5 +20,5 @@ def automatic_gear(gear: int, rpm_rad_s: float, speed: float, car: CarParams | N
     `rpm` field / 10) and forward `speed` (m/s): up when the engine nears the rev limiter, down when
     `speed` would turn the engine slowly in the lower gear (spinning wheels do not count, so the box
     does not hunt); first gear below 2 m/s or from neutral/reverse."""
-    record = _DEFAULT_CAR if car is None else car.to_record()[0]
-    return int(auto_gear(record, int(gear), float(rpm_rad_s), float(speed)))
+    cars = _DEFAULT_CARS if car is None else car.to_record()
+    return int(_auto_gear_of(cars, 0, int(gear), float(rpm_rad_s), float(speed)))

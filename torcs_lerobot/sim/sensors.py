@@ -112,9 +112,11 @@ class ScrSensors:
 
 
 @njit(cache=True)
-def fill_ego_sensors(out, cars, p, index: int, time: float, ray_angles, focus_request: float, focus_valid: bool,
+def fill_ego_sensors(out, cars, params, index: int, time: float, ray_angles, focus_request: float, focus_valid: bool,
                      track_width: float, track_arrays) -> None:
-    """Write car `index`'s SCR sensors into `out` (79,). `ray_angles`: rangefinder angles, rad."""
+    """Write car `index`'s SCR sensors into `out` (79,). `ray_angles`: rangefinder angles, rad.
+    `params` is the cars' parameter array, not a record: numba types a record argument on every
+    call (tens of us), an array in well under one."""
     car = cars[index]
     cos_yaw, sin_yaw = math.cos(car.yaw), math.sin(car.yaw)
     out[ANGLE] = wrap_angle(car.track_heading - car.yaw)

@@ -24,6 +24,7 @@ from torcs_lerobot.tracks import TrackGeometry, load_track
 
 
 MAX_SPAWN_SPEED = 100.0   # m/s; car1-trb1 tops out near 81 m/s
+POSE_FIELDS = ("x", "y", "z", "yaw")
 
 
 class Simulator:
@@ -84,6 +85,7 @@ class Simulator:
         self._last_focus_time = -math.inf
         # Plain structured arrays for the kernels (fast to pass); `state` is a recarray view for reading.
         self._state = np.zeros(self.n_cars, CAR_STATE)
+        self._state_bytes = self._state.view(np.uint8)  # for snapshots: a byte copy is 5x faster than a record copy
         self.state = self._state.view(np.recarray)
         self._params = np.repeat(self._car_record, self.n_cars)
         self._inputs = np.zeros(self.n_cars, CAR_INPUT)
@@ -163,7 +165,7 @@ class Simulator:
         """(79,) float64, every SCR field of the ego car now (the simulator's own buffer: do not keep it
         across steps, copy it). Computed on the first read after a step."""
         if not self._sensors_fresh and self.n_cars:
-            fill_ego_sensors(self._sensor_values, self._state, self._params[0], 0, self.time, self._ray_angles,
+            fill_ego_sensors(self._sensor_values, self._state, self._params, 0, self.time, self._ray_angles,
                              self._focus_request, self._focus_valid, self.track.width, self._track_arrays)
             self._sensors_fresh = True
         return self._sensor_values
@@ -175,7 +177,8 @@ class Simulator:
         if self._sensors_fresh or not self.n_cars:
             values = self._sensor_values.copy()
             return lambda: values
-        cars, params, time, angles = self._state.copy(), self._params[0], self.time, self._ray_angles.copy()
+        cars = self._state_bytes.copy().view(CAR_STATE)
+        params, time, angles = self._params, self.time, self._ray_angles.copy()
         focus_request, focus_valid, width, arrays = self._focus_request, self._focus_valid, self.track.width, self._track_arrays
 
         def compute() -> np.ndarray:
@@ -191,8 +194,10 @@ class Simulator:
 
     def car_poses(self) -> np.ndarray:
         """(n_cars, 4): x, y, z, yaw of every car, world frame, ego first."""
-        state = self._state  # the plain structured array: its fields read ~10x faster than the recarray's
-        return np.stack([state["x"], state["y"], state["z"], state["yaw"]], axis=1)
+        poses = np.empty((self.n_cars, 4))
+        for column, name in enumerate(POSE_FIELDS):  # the plain structured array: ~10x faster than the recarray
+            poses[:, column] = self._state[name]
+        return poses
 
     def track_positions(self) -> np.ndarray:
         """(n_cars, 3): distance from start, lateral (+ left), speed along the car's axis (m/s)."""

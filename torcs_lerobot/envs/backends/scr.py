@@ -17,16 +17,19 @@ CONTROL_DT = 0.02
 CAR_CONTACT_RANGE = 6.0
 
 
+_FIELD_SIZES = [(name, where.stop - where.start) for name, where in SCR_FIELD_SLICES.items()]  # vector order
+
+
 def sensor_vector(fields: dict[str, list[float]]) -> np.ndarray:
-    """Flatten parsed SCR fields into the SCR_VECTOR_NAMES order; missing fields read 0."""
-    vector = np.zeros(SCR_VECTOR_SIZE, dtype=np.float32)
-    for name, values in fields.items():
-        where = SCR_FIELD_SLICES.get(name)
-        if where is None:
-            continue
-        count = min(len(values), where.stop - where.start)
-        vector[where.start : where.start + count] = values[:count]
-    return vector
+    """Flatten parsed SCR fields into the SCR_VECTOR_NAMES order; missing values read 0.
+    One list, one array: a slice assignment per field cost more than the parsing."""
+    flat: list[float] = []
+    for name, size in _FIELD_SIZES:
+        values = fields.get(name, ())
+        flat += values[:size]
+        if len(values) < size:
+            flat += [0.0] * (size - len(values))
+    return np.array(flat, dtype=np.float32)
 
 
 def poses_from_fields(fields: dict[str, list[float]], track: TrackGeometry) -> np.ndarray:
@@ -58,6 +61,7 @@ class ScrBackend:
         self._steps = 0
         self._race_start: float | None = None
         self._last = np.zeros(SCR_VECTOR_SIZE, dtype=np.float32)
+        self._dims = np.zeros((0, 3))
 
     def reset(self, scenario: Scenario, seed: int | None) -> DrivingView:
         if self._connected:
@@ -89,16 +93,17 @@ class ScrBackend:
 
     def _view(self, fields: dict[str, list[float]], vector: np.ndarray, damage_delta: float) -> DrivingView:
         poses = poses_from_fields(fields, self.track)
-        opponents = vector[SCR_FIELD_SLICES["opponents"]]
         hit = damage_delta > 0.0
-        near_car = bool(opponents.min() < CAR_CONTACT_RANGE)
+        near_car = hit and bool(vector[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
         events = StepEvents(
-            car_collision=hit and near_car,
+            car_collision=near_car,
             wall_collision=hit and not near_car,
             damage_delta=damage_delta,
             off_track=abs(float(vector[SCR_FIELD_SLICES["trackPos"].start])) > 1.0,
         )
-        dims = np.tile(np.asarray(CAR1_TRB1_DIMS), (len(poses), 1))  # SCR reports no sizes
+        if len(self._dims) != len(poses):
+            self._dims = np.tile(np.asarray(CAR1_TRB1_DIMS), (len(poses), 1))  # SCR reports no sizes
+        dims = self._dims
         return DrivingView(self.track, vector, poses, dims, self._elapsed(fields), events)
 
     def _elapsed(self, fields: dict[str, list[float]]) -> float:
