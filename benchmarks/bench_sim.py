@@ -1,7 +1,7 @@
 """Embedded simulator: control steps/s (state only, one process) and straight-line physics vs TORCS.
 
-One step = one 20 ms control step: 10 physics steps of 2 ms for every car, collisions, the ego's
-SCR sensors (19 rangefinders). Measured alone and with 3 scripted opponents, best of 8 rounds.
+One step = one 20 ms control step: 10 physics steps of 2 ms for every car, collisions, and reading
+the ego's SCR sensors (19 rangefinders; computed on first read). Measured alone and with 3 scripted opponents, best of 8 rounds.
 Physics: full throttle from rest on asphalt (friction 1.2) with the automatic gearbox, 0-100 km/h
 time and the top speed after 90 s. Reference values: the top speed simuv2's own equations give for
 car1-trb1 (engine curve, 6th gear, body + wing drag, rolling resistance; simuv2 applies no drivetrain
@@ -51,6 +51,7 @@ def _steps_per_s(n_opponents: int, steps: int = 500, rounds: int = 8) -> float:
         started = time.perf_counter()
         for _ in range(steps):
             sim.step(control)
+            sim.sensor_values()  # computed on first read: a step is counted with its sensors
         best = max(best, steps / (time.perf_counter() - started))
     return best
 
