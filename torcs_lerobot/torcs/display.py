@@ -14,6 +14,7 @@ import select
 import shutil
 import signal
 import subprocess
+import tempfile
 
 PR_SET_PDEATHSIG = 1
 XVFB_FIX = "install Xvfb and Mesa's software OpenGL: `sudo apt-get install xvfb libgl1-mesa-dri` (or `sudo make torcs`)"
@@ -40,11 +41,13 @@ class VirtualDisplay:
         if shutil.which("Xvfb") is None:
             raise DisplayError(f"Xvfb is not installed: {XVFB_FIX}")
         read_end, write_end = os.pipe()
+        # Xvfb's messages: a file never blocks it as a full pipe would; closed with the display
+        self._log = tempfile.TemporaryFile()  # noqa: SIM115
         try:
             self.process = subprocess.Popen(
                 ["Xvfb", "-displayfd", str(write_end), "-screen", "0", f"{width}x{height}x24", "-nolisten", "tcp",
                  "-noreset"],
-                pass_fds=(write_end,), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                pass_fds=(write_end,), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=self._log,
                 preexec_fn=die_with_parent, start_new_session=True,
             )
             os.close(write_end)
@@ -63,9 +66,12 @@ class VirtualDisplay:
             ready, _, _ = select.select([fd], [], [], timeout)
             chunk = os.read(fd, 64) if ready else b""
             if not chunk:
+                self.process.kill()
+                self.process.wait()
+                self._log.seek(0)
+                error = self._log.read().decode(errors="replace")[-2000:].strip()
                 self.close()
-                error = self.process.stderr.read().decode(errors="replace")[-2000:] if self.process.stderr else ""
-                raise DisplayError(f"Xvfb did not start within {timeout:g} s: {error.strip() or 'no output'}")
+                raise DisplayError(f"Xvfb did not start within {timeout:g} s: {error or 'no output'}")
             text += chunk
         return int(text)
 
@@ -78,5 +84,4 @@ class VirtualDisplay:
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(self.process.pid, signal.SIGKILL)
         self.process.wait()
-        if self.process.stderr is not None:
-            self.process.stderr.close()
+        self._log.close()
