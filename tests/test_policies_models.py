@@ -38,9 +38,13 @@ def raw_batch(dataset):
 
 
 def build(policy_type: str, dataset, **overrides):
+    """A policy made by LeRobot's factory from the dataset, and its processors. Adversarial types get
+    a 24x24 critic image (the default is 50x50) to keep the tests quick."""
     from lerobot.policies.factory import make_policy, make_policy_config, make_pre_post_processors
 
     torch.manual_seed(0)
+    if policy_type in ADVERSARIAL:
+        overrides = {"critic_image_size": (24, 24), **overrides}
     config = make_policy_config(policy_type, device="cpu", push_to_hub=False, **overrides)
     policy = make_policy(config, ds_meta=dataset.meta)
     preprocessor, postprocessor = make_pre_post_processors(config, dataset_stats=dataset.meta.stats)
@@ -71,6 +75,7 @@ def test_only_declared_inputs_reach_the_model(policy_type, dataset, raw_batch):
 def test_gradients_reach_the_actor_and_the_loss_falls(policy_type, dataset, raw_batch):
     policy, preprocessor, _ = build(policy_type, dataset)
     batch = preprocessor(clone(raw_batch))
+    batch = {k: v[:8] if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
     policy.train()
     loss, info = policy.forward(batch)
     loss.backward()
@@ -79,12 +84,12 @@ def test_gradients_reach_the_actor_and_the_loss_falls(policy_type, dataset, raw_
                           and p is not getattr(policy, "log_std", None))
     optimizer = torch.optim.Adam(params, lr=1e-3)
     first = loss.item()
-    for _ in range(30):
+    for _ in range(15):
         optimizer.zero_grad()
         loss, _ = policy.forward(batch)
         loss.backward()
         optimizer.step()
-    assert float(loss) < 0.5 * first, (first, float(loss))
+    assert loss.item() < 0.5 * first, (first, loss.item())
 
 
 def comparable_outputs(policy, batch) -> dict[str, torch.Tensor]:
@@ -167,7 +172,7 @@ def test_weight_clipping_and_critic_learns_to_separate(dataset, raw_batch):
     batch = preprocessor(clone(raw_batch))
     fake = {**batch, ACTION_KEY: torch.rand_like(batch[ACTION_KEY])}
     optimizer = torch.optim.RMSprop(policy.critic_parameters(), lr=1e-3)
-    for _ in range(25):
+    for _ in range(12):
         optimizer.zero_grad()
         loss, info = policy.critic_loss(batch, fake)
         loss.backward()
@@ -182,8 +187,8 @@ def test_infogail_posterior_learns_the_codes_and_the_latent_is_fixed_for_eval(da
     batch = preprocessor(clone(raw_batch))
     codes = torch.eye(2)[raw_batch["latent_label"].flatten()]  # a stand-in code per frame, for the test only
     optimizer = torch.optim.Adam(policy.posterior_parameters(), lr=1e-3)
-    first = float(policy.posterior_loss(batch, batch[ACTION_KEY], codes))
-    for _ in range(30):
+    first = policy.posterior_loss(batch, batch[ACTION_KEY], codes).item()
+    for _ in range(15):
         optimizer.zero_grad()
         loss = policy.posterior_loss(batch, batch[ACTION_KEY], codes)
         loss.backward()
@@ -198,8 +203,8 @@ def test_causal_vae_pretraining_falls_and_codes_are_chosen_online(dataset):
 
     policy, preprocessor, _ = build("causal_infogail", dataset)
     sequences = LeRobotDataset(MERGED_REPO, root=dataset.root, video_backend="pyav",
-                               delta_timestamps={k: [0.0, 0.1, 0.2, 0.3] for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)})
-    items = [sequences[i] for i in (5, 70, 130, 200)]
+                               delta_timestamps={k: [0.0, 0.1, 0.2] for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)})
+    items = [sequences[i] for i in (5, 130)]  # one window of each side
     raw = {k: torch.stack([item[k] for item in items]) for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)}
     b, t = raw[ACTION_KEY].shape[:2]
     flat = preprocessor({k: v.flatten(0, 1) for k, v in raw.items()})
@@ -207,9 +212,9 @@ def test_causal_vae_pretraining_falls_and_codes_are_chosen_online(dataset):
     assert policy.gumbel_temperature(0) == pytest.approx(5.0) and policy.gumbel_temperature(10**6) == pytest.approx(0.1)
     optimizer = torch.optim.Adam(policy.vae_parameters(), lr=1e-3)
     losses = []
-    for step in range(30):
+    for step in range(15):
         optimizer.zero_grad()
-        loss, info = policy.vae_loss(sequence, policy.gumbel_temperature(step * 50))
+        loss, info = policy.vae_loss(sequence, policy.gumbel_temperature(step * 100))
         loss.backward()
         optimizer.step()
         losses.append(float(loss))
@@ -280,15 +285,19 @@ def test_resnet50_weights_unavailable_uses_the_configured_fallback(dataset, monk
 
 
 def test_frozen_features_cache_per_dataset(dataset, raw_batch, tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot_policy_torcs.common.feature_cache import FeatureCache, build_feature_cache
 
     policy, preprocessor, _ = build("infogail", dataset, encoder="resnet50", encoder_weights=None)
-    path = build_feature_cache(policy, preprocessor, dataset, tmp_path / "features.safetensors", batch_size=64)
+    first_episode = LeRobotDataset(MERGED_REPO, root=dataset.root, episodes=[0], video_backend="pyav")
+    path = build_feature_cache(policy, preprocessor, first_episode, tmp_path / "features.safetensors", batch_size=30)
     cache = FeatureCache(path)
-    assert len(cache) == len(dataset)
-    batch = preprocessor(clone(raw_batch))
-    cached = {**batch, FEATURES_KEY: cache.lookup(raw_batch["index"])}
-    latent = policy.sample_latent(16)
+    assert len(cache) == first_episode.num_frames == 60
+    frames = raw_batch["index"].flatten() < 60
+    raw = {k: (v[frames] if isinstance(v, torch.Tensor) else v) for k, v in raw_batch.items() if k != "task"}
+    batch = preprocessor(raw)
+    cached = {**batch, FEATURES_KEY: cache.lookup(raw["index"])}
+    latent = policy.sample_latent(int(frames.sum()))
     with torch.no_grad():
         assert torch.allclose(policy.mean_action(cached, latent), policy.mean_action(batch, latent), atol=1e-3)
     with pytest.raises(KeyError, match="not in the feature cache"):
