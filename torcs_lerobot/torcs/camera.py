@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import glob
 import os
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 FRAME_HEADER = 16
-SHM_DIR = Path("/dev/shm")
+SHM_DIR = Path("/dev/shm") if Path("/dev/shm").is_dir() else Path(tempfile.gettempdir())  # memory-backed on Linux
 EGO_DRIVER = "tl_scr ego"   # our robot's interface 0, as tl_scr.xml names it
 DRIVER_VIEW = (0, 4)        # ssggraph camera list 0, camera 4: the road view from the bonnet, own car not drawn
 
