@@ -74,10 +74,10 @@ class DrivingView:
     def as_state(self, scenario: str = "") -> dict[str, Any]:
         """The view as plain numpy / python values (copies), for `info["state"]`; no track object."""
         events = self.events
-        return {
-            "poses": np.array(self.poses, dtype=np.float64),
-            "dims": np.array(self.dims, dtype=np.float64),
-            "sensors": np.array(self.sensors, dtype=np.float32),
+        return {  # astype copies (and is the fast path when the dtype already matches)
+            "poses": self.poses.astype(np.float64),
+            "dims": self.dims.astype(np.float64),
+            "sensors": self.sensors.astype(np.float32),
             "time": float(self.time),
             "events": {"car_collision": bool(events.car_collision), "wall_collision": bool(events.wall_collision),
                        "damage_delta": float(events.damage_delta), "off_track": bool(events.off_track)},

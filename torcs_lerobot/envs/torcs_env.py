@@ -46,10 +46,12 @@ FAILURE_REWARD = -200.0
 STALL_SPEED_KMH = 2.0
 STALL_TIME = 1.0
 GRACE_TIME = 2.0
-# Indices into the sensor vector of the fields read every step.
-_ANGLE, _DAMAGE, _DIST_RACED, _SPEED_X, _SPEED_Y, _SPEED_Z, _TRACK_POS = (
-    SCR_FIELD_SLICES[name].start for name in ("angle", "damage", "distRaced", "speedX", "speedY", "speedZ", "trackPos")
-)
+# The sensor fields read every step (one fancy-index and `tolist`: cheaper than a float() per field)...
+_READ = np.array([SCR_FIELD_SLICES[name].start for name in ("angle", "distRaced", "speedX", "trackPos")])
+# ... and those copied into agent_pos: speedX, speedY, speedZ are adjacent in SCR order.
+_SPEEDS = slice(SCR_FIELD_SLICES["speedX"].start, SCR_FIELD_SLICES["speedZ"].start + 1)
+_DAMAGE = SCR_FIELD_SLICES["damage"].start
+assert _SPEEDS.stop - _SPEEDS.start == 3
 
 
 class TorcsEnv(gym.Env):
@@ -98,6 +100,7 @@ class TorcsEnv(gym.Env):
             kwargs.setdefault("track", task_spec(task).track)
         if camera == "torcs":
             kwargs["camera"] = "torcs"
+            kwargs.setdefault("frame_every", self.control_steps_per_step)  # TORCS draws observed steps only
         self.backend = make_backend(backend, **kwargs)
         self.observation_space = gym.spaces.Dict(
             {
@@ -113,10 +116,11 @@ class TorcsEnv(gym.Env):
         self.scenario: Scenario | None = None
         self.view: DrivingView | None = None
         self._camera: CameraRenderer | None = None
-        self._previous_actions = [0.0] * 6  # steer, accel, brake at t-1, then at t-2
+        self._previous_actions = (0.0,) * 6  # steer, accel, brake at t-1, then at t-2
         self._slow_since: float | None = None
         self._frame: np.ndarray | None = None
         self._states: list[dict[str, Any]] = []  # info["state"] of every step of the episode, for the judge
+        self._outcome: tuple[bool, int] | None = None  # (is_success, behaviour) once the episode has ended
         self._steps = 0
 
     # -- gymnasium API -------------------------------------------------------------------------
@@ -131,14 +135,15 @@ class TorcsEnv(gym.Env):
             # that is busy loading renderer kernels.
             self._camera_for(load_track(self.scenario.track))
         self.view = self.backend.reset(self.scenario, seed)
-        self._previous_actions = [0.0] * 6
+        self._previous_actions = (0.0,) * 6
         self._slow_since = None
         self._frame = None
         self._steps = 0
         state = self.view.as_state(self.scenario.name)
         self._states = [state]
-        sensors = state["sensors"].tolist()
-        return self._observation(sensors), self._info(sensors, state, [], ended=False)
+        self._outcome = None
+        _, dist_raced, _, _ = state["sensors"][_READ].tolist()
+        return self._observation(state["sensors"]), self._info(dist_raced, state, [], ended=False)
 
     def step(self, action):
         if self.view is None:
@@ -146,10 +151,12 @@ class TorcsEnv(gym.Env):
         values = action.tolist() if isinstance(action, np.ndarray) else list(action)
         if len(values) != 3:
             raise ValueError(f"action must hold 3 values (steer, accel, brake), got {action!r}")
-        steer = min(max(values[0], -1.0), 1.0)
-        accel, brake = min(max(values[1], 0.0), 1.0), min(max(values[2], 0.0), 1.0)
+        steer, accel, brake = values  # clipped to the action space (conditionals: cheaper than min/max calls)
+        steer = -1.0 if steer < -1.0 else 1.0 if steer > 1.0 else steer
+        accel = 0.0 if accel < 0.0 else 1.0 if accel > 1.0 else accel
+        brake = 0.0 if brake < 0.0 else 1.0 if brake > 1.0 else brake
         control = CarControl(steer=steer, accel=accel, brake=brake)
-        start_raced = float(self.view.sensors[_DIST_RACED])
+        start_raced = self._dist_raced
         view = self.backend.step(control)
         events = view.events
         for _ in range(self.control_steps_per_step - 1):
@@ -157,20 +164,20 @@ class TorcsEnv(gym.Env):
             events = merge_events(events, view.events)
         view.events = events
         self.view = view
-        self._previous_actions = [steer, accel, brake, *self._previous_actions[:3]]
+        self._previous_actions = (steer, accel, brake, *self._previous_actions[:3])
         self._frame = None
         self._steps += 1
 
         state = view.as_state(self.scenario.name)
         self._states.append(state)
-        sensors = state["sensors"].tolist()
-        failures = self._failures(sensors, view.time)
+        angle, dist_raced, speed, track_pos = state["sensors"][_READ].tolist()
+        failures = self._failures(angle, speed, track_pos, state["time"])
         terminated = bool(failures)
-        reward = sensors[_DIST_RACED] - start_raced + (FAILURE_REWARD if terminated else 0.0)
+        reward = dist_raced - start_raced + (FAILURE_REWARD if terminated else 0.0)
         out_of_steps = self.episode_steps is not None and self._steps >= self.episode_steps
-        truncated = not terminated and (view.time >= self.scenario.max_time or out_of_steps)
-        info = self._info(sensors, state, failures, ended=terminated or truncated)
-        return self._observation(sensors), float(reward), terminated, truncated, info
+        truncated = not terminated and (state["time"] >= self.scenario.max_time or out_of_steps)
+        info = self._info(dist_raced, state, failures, ended=terminated or truncated)
+        return self._observation(state["sensors"]), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.view is None:
@@ -181,32 +188,31 @@ class TorcsEnv(gym.Env):
         self.backend.close()
 
     # -- helpers -------------------------------------------------------------------------------
-    def _failures(self, sensors: list[float], time: float) -> list[str]:
-        """InfoGAIL's episode-ending events that happened in this step."""
+    def _failures(self, angle: float, speed: float, track_pos: float, time: float) -> list[str]:
+        """InfoGAIL's episode-ending events that happened in this step (speed in km/h)."""
         events = self.view.events
         failures = []
         if events.car_collision or events.wall_collision or events.damage_delta > 0.0:
             failures.append("collision")
-        if abs(sensors[_TRACK_POS]) > 1.0:
+        if abs(track_pos) > 1.0:
             failures.append("off_track")
-        speed = sensors[_SPEED_X]
         if speed < STALL_SPEED_KMH and time > GRACE_TIME:
             self._slow_since = time if self._slow_since is None else self._slow_since
             if time - self._slow_since >= STALL_TIME:
                 failures.append("stalled")
         else:
             self._slow_since = None
-        if speed > STALL_SPEED_KMH and math.cos(sensors[_ANGLE]) < 0.0:
+        if speed > STALL_SPEED_KMH and math.cos(angle) < 0.0:
             failures.append("backwards")
         return failures
 
-    def _observation(self, sensors: list[float]) -> dict[str, np.ndarray]:
-        aux = np.array(
-            [sensors[_SPEED_X], sensors[_SPEED_Y], sensors[_SPEED_Z], *self._previous_actions, sensors[_DAMAGE]],
-            dtype=np.float32,
-        )
+    def _observation(self, sensors: np.ndarray) -> dict[str, np.ndarray]:
+        aux = np.empty(len(AUX_NAMES), dtype=np.float32)
+        aux[0:3] = sensors[_SPEEDS]
+        aux[3:9] = self._previous_actions
+        aux[9] = sensors[_DAMAGE]
         pixels = self._camera_frame() if self.observe_image else np.zeros((*self.image_size, 3), dtype=np.uint8)
-        return {"pixels": pixels, "agent_pos": aux, "sensors": np.array(sensors, dtype=np.float32)}
+        return {"pixels": pixels, "agent_pos": aux, "sensors": sensors.copy()}
 
     def _camera_frame(self) -> np.ndarray:
         if self._frame is None:
@@ -229,9 +235,10 @@ class TorcsEnv(gym.Env):
             self._camera.render(np.array([[x, y, 0.0, heading]]), np.array([CAR1_TRB1_DIMS]), 0)
         return self._camera
 
-    def _info(self, sensors: list[float], state: dict[str, Any], failures: list[str], ended: bool) -> dict[str, Any]:
+    def _info(self, dist_raced: float, state: dict[str, Any], failures: list[str], ended: bool) -> dict[str, Any]:
+        self._dist_raced = dist_raced
         info = {
-            "dist_raced": sensors[_DIST_RACED],
+            "dist_raced": dist_raced,
             "time": state["time"],
             "task": self.task,
             "state": state,
@@ -240,7 +247,9 @@ class TorcsEnv(gym.Env):
             "behaviour": -1,
         }
         if ended:
-            info["is_success"], info["behaviour"] = self._judge()
+            if self._outcome is None:  # judged once, even if a caller steps on past the end
+                self._outcome = self._judge()
+            info["is_success"], info["behaviour"] = self._outcome
         return info
 
     def _judge(self) -> tuple[bool, int]:
