@@ -48,10 +48,19 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-def start_mirror(folder: Path) -> Mirror:
-    """Start olah offline on 127.0.0.1 serving `folder/mirrors`; waits until it answers."""
+def olah_missing_reason() -> str | None:
+    """None when the olah mirror can run here, else why not and the fix (for skips, as the TORCS tests do)."""
     if not OLAH_CLI.exists():
-        pytest.fail(f"{OLAH_CLI} is missing: run `make hub-mirror` (creates .venv-olah with olah)")
+        return f"{OLAH_CLI} is missing: run `make hub-mirror` (creates .venv-olah with olah)"
+    return None
+
+
+def start_mirror(folder: Path) -> Mirror:
+    """Start olah offline on 127.0.0.1 serving `folder/mirrors`; waits until it answers.
+
+    Without `.venv-olah` the test is skipped with the fix (`make hub-mirror`), not failed."""
+    if (reason := olah_missing_reason()) is not None:
+        pytest.skip(reason)
     port = _free_port()
     mirrors, cache = folder / "mirrors", folder / "olah-cache"
     mirrors.mkdir(parents=True)

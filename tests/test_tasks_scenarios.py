@@ -1,4 +1,4 @@
-"""Tasks: every task's scenario is valid for its track, seeded, and labelled as the brief says."""
+"""Tasks: every task's scenario is valid for its track, seeded, and labelled with InfoGAIL's one-hot codes."""
 
 import numpy as np
 import pytest
@@ -122,7 +122,7 @@ def test_unknown_task_lists_the_tasks():
         make_scenario("lap", -1)
 
 
-def test_labels_follow_the_brief():
+def test_labels_are_infogails_one_hot_codes():
     assert task_label("pass_left") == 1 and task_label("pass_right") == 0
     assert task_label("turn_inside") == 1 and task_label("turn_outside") == 0
     np.testing.assert_array_equal(one_hot(task_label("pass_left")), [0.0, 1.0])

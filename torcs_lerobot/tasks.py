@@ -1,14 +1,18 @@
 """Driving tasks: task name -> seeded `Scenario`, plus the labels and texts a dataset stores.
 
-A task is a short manoeuvre (the brief's *pass* and *turn*, 60 frames at 10 fps) or a sequence of
-them (`mixed`, for the causal Directed-InfoGAIL model). `make_scenario(task, seed)` places the cars
+A task is a short manoeuvre (InfoGAIL's *pass* and *turn*, Li, Song, Ermon 2017; 60 frames at 10 fps),
+a sequence of them (`mixed`, for the causal Directed-InfoGAIL model of Sharma et al. 2019), a lap, or a
+long drive through slower traffic (`traffic`, InfoGAIL's distance setting). `make_scenario(task, seed)` places the cars
 close to the action on the task's track, with seeded variation (start speeds, gaps, lateral
 offsets, traffic speed) so that the episodes of a setting differ. Training uses `TRAIN_SEEDS`;
 evaluation uses the disjoint held-out `EVAL_SEEDS`.
 
-Labels are the brief's latent codes, for evaluation only: a label is the index of the one-hot code
+Labels are InfoGAIL's 2-way latent codes, for evaluation only: a label is the index of the one-hot code
 (pass left = [0, 1] -> 1, pass right = [1, 0] -> 0; turn inside = [0, 1] -> 1, outside = [1, 0] -> 0).
-`mixed` labels every frame with the id of the sub-task being driven (`SUBTASKS`).
+`mixed` labels every frame with the id of the sub-task being driven (`SUBTASKS`). A policy is only
+ever told the family (`family_of`, `family_text`): `pass` and `turn` are tasks of their own whose
+scenarios are the ones both sides share (same seed, same start), for training and evaluating latent
+policies on the family.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ STATED_TASKS = ("pass_left", "pass_right", "turn_inside", "turn_outside", "mixed
 # lane within it is the latent code, for evaluation only.
 FAMILIES = ("pass", "turn", "mixed", "lap", "traffic")
 
-# Sub-task id = 2 * kind + the brief's 2-way label (kind 0 = pass, 1 = turn); `mixed` labels frames with it.
+# Sub-task id = 2 * kind + the 2-way label (kind 0 = pass, 1 = turn); `mixed` labels frames with it.
 SUBTASKS = ("pass_right", "pass_left", "turn_outside", "turn_inside")
 
 TRAIN_SEEDS = range(0, 10_000)
@@ -134,7 +138,7 @@ def label_text(task: str, label: int) -> str:
 
 
 def one_hot(label: int, n: int = 2) -> np.ndarray:
-    """The brief's latent code of a label (float32)."""
+    """The one-hot latent code of a label (float32), as InfoGAIL's code c."""
     return np.eye(n, dtype=np.float32)[label]
 
 
