@@ -7,7 +7,7 @@ import multiprocessing
 
 import numpy as np
 import pytest
-from gymnasium.vector import AutoresetMode
+from gymnasium.vector import AutoresetMode, VectorEnv
 
 from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.envs.torcs_env import TorcsEnv
@@ -49,6 +49,23 @@ def _single_env_rollout(actions: np.ndarray) -> list[dict]:
     return records
 
 
+class _GymnasiumMerge(VectorEnv):
+    """gymnasium's own info merging, as its sync and async vector envs apply it."""
+
+    def __init__(self, num_envs: int) -> None:
+        self.num_envs = num_envs
+
+
+def _assert_same_infos(got: dict, want: dict, where: str = "info") -> None:
+    assert list(got) == list(want), where  # the same keys, in the same order (masks right behind)
+    for key, value in want.items():
+        if isinstance(value, dict):
+            _assert_same_infos(got[key], value, f"{where}[{key!r}]")
+            continue
+        assert got[key].dtype == value.dtype and got[key].shape == value.shape, f"{where}[{key!r}]"
+        assert repr(got[key].tolist()) == repr(value.tolist()), f"{where}[{key!r}]"
+
+
 @pytest.fixture(scope="module")
 def vector_rollout():
     actions = _actions(STEPS, NUM_ENVS)
@@ -74,6 +91,12 @@ def test_same_trajectories_as_single_envs_with_autoreset(vector_rollout):
             assert truncated[i] == want_truncated
             np.testing.assert_array_equal(info["state"]["poses"][i], want_info["state"]["poses"])
             assert info["failures"][i] == want_info["failures"]
+    merge = _GymnasiumMerge(NUM_ENVS)
+    for t, step in enumerate(steps):  # infos merged exactly as gymnasium's vector envs merge them
+        want: dict = {}
+        for i in range(NUM_ENVS):
+            want = merge._add_info(want, expected[i][t][4], i)
+        _assert_same_infos(step[4], want, f"step {t} info")
     ended = [t for t, step in enumerate(steps) if step[2][1] or step[3][1]]
     assert ended, "env 1 steers hard and must leave the track within the test"
     after = steps[ended[0] + 1]  # the next step resets env 1: reset observation, reward 0, not ended

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
-from gymnasium.vector.utils import batch_space, create_shared_memory, read_from_shared_memory, write_to_shared_memory
+from gymnasium.vector.utils import batch_space, create_shared_memory, read_from_shared_memory
 
 from torcs_lerobot.envs.torcs_env import TorcsEnv
 
@@ -74,7 +74,7 @@ class TorcsVectorEnv(VectorEnv):
             process = context.Process(
                 target=_worker,
                 name=f"TorcsVectorEnv-worker-{index}",
-                args=(child, envs.start, envs.stop - envs.start, env_kwargs, shared),
+                args=(child, envs, num_envs, env_kwargs, shared),
                 daemon=True,
             )
             process.start()
@@ -101,11 +101,7 @@ class TorcsVectorEnv(VectorEnv):
         for pipe, envs in zip(self._pipes, self._slices):
             resets = [(seeds[i], options) if mask[i] else None for i in range(envs.start, envs.stop)]
             pipe.send(("reset", resets))
-        infos: dict[str, Any] = {}
-        for envs, worker_infos in zip(self._slices, self._gather()):
-            for i, info in zip(range(envs.start, envs.stop), worker_infos):
-                if info is not None:
-                    infos = self._add_info(infos, info, i)
+        infos = self._merge_infos(self._gather())  # first: the observations are in once every worker answered
         return self._read_observations(), infos
 
     def step(self, actions):
@@ -115,16 +111,15 @@ class TorcsVectorEnv(VectorEnv):
         rewards = np.zeros(self.num_envs, dtype=np.float64)
         terminations = np.zeros(self.num_envs, dtype=np.bool_)
         truncations = np.zeros(self.num_envs, dtype=np.bool_)
-        infos: dict[str, Any] = {}
+        infos = []
         for envs, (worker_rewards, worker_terminations, worker_truncations, worker_infos) in zip(
             self._slices, self._gather()
         ):
             rewards[envs] = worker_rewards
             terminations[envs] = worker_terminations
             truncations[envs] = worker_truncations
-            for i, info in zip(range(envs.start, envs.stop), worker_infos):
-                infos = self._add_info(infos, info, i)
-        return self._read_observations(), rewards, terminations, truncations, infos
+            infos.append(worker_infos)
+        return self._read_observations(), rewards, terminations, truncations, self._merge_infos(infos)
 
     def render(self) -> tuple[np.ndarray | None, ...]:
         return self.call("render")
@@ -186,19 +181,33 @@ class TorcsVectorEnv(VectorEnv):
             raise RuntimeError("TorcsVectorEnv: " + "\n".join(errors))
         return answers
 
+    def _merge_infos(self, worker_infos: list[list[dict[str, Any] | None]]) -> dict[str, Any]:
+        """The workers' per-env infos merged as gymnasium merges them (None: env not reset)."""
+        merged: dict[str, Any] = {}
+        for i, info in enumerate(info for infos in worker_infos for info in infos):
+            if info is not None:
+                merged = self._add_info(merged, info, i)
+        return merged
+
     def _read_observations(self) -> dict[str, np.ndarray]:
         if not self.copy:
             return self._observations
         return {key: value.copy() for key, value in self._observations.items()}
 
 
-def _worker(pipe: Connection, first: int, count: int, env_kwargs: dict[str, Any], shared: Any) -> None:
-    """Hold envs first..first+count-1; answer each command with (ok, payload) until "close"."""
+def _worker(pipe: Connection, mine: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any) -> None:
+    """Hold the envs `mine` of all `num_envs`; answer each command with (ok, payload) until "close"."""
     envs: list[TorcsEnv] = []
+    first, count = mine.start, mine.stop - mine.start
     try:
         envs = [TorcsEnv(**env_kwargs) for _ in range(count)]
-        space = envs[0].observation_space
+        views = read_from_shared_memory(envs[0].observation_space, shared, n=num_envs)  # numpy views, all envs
         pending_reset = [False] * count  # next-step autoreset: this env ended at the previous step
+
+        def publish(k: int, observation: dict[str, np.ndarray]) -> None:
+            for key, value in observation.items():
+                views[key][first + k] = value
+
         pipe.send((True, None))
         while True:
             command, data = pipe.recv()
@@ -211,7 +220,7 @@ def _worker(pipe: Connection, first: int, count: int, env_kwargs: dict[str, Any]
                     else:
                         observation, reward, terminated, truncated, info = env.step(action)
                     pending_reset[k] = terminated or truncated
-                    write_to_shared_memory(space, first + k, observation, shared)
+                    publish(k, observation)
                     rewards.append(reward)
                     terminations.append(terminated)
                     truncations.append(truncated)
@@ -226,7 +235,7 @@ def _worker(pipe: Connection, first: int, count: int, env_kwargs: dict[str, Any]
                     seed, options = request
                     observation, info = env.reset(seed=seed, options=options)
                     pending_reset[k] = False
-                    write_to_shared_memory(space, first + k, observation, shared)
+                    publish(k, observation)
                     infos.append(info)
                 pipe.send((True, infos))
             elif command == "call":
@@ -256,4 +265,3 @@ def _worker(pipe: Connection, first: int, count: int, env_kwargs: dict[str, Any]
         for env in envs:
             env.close()
         pipe.close()
-
