@@ -1,4 +1,4 @@
-"""`make demo`: drive one episode of every task with the scripted expert on the embedded simulator.
+"""`make demo`: drive one episode of every stated task with the scripted expert on the embedded simulator.
 
 Writes, under --output: one mp4 of the camera view per task, a top-down plot of the trajectories per
 track, and a json summary; prints where they are. Later issues grow this into record -> train -> evaluate.
@@ -21,6 +21,7 @@ from torcs_lerobot.render import CameraRenderer, plot_trajectories, write_mp4
 from torcs_lerobot.tasks import STATED_TASKS, make_scenario, task_spec
 
 FOCUS_MARGIN_M = 15.0  # around the manoeuvres in their trajectory plots
+LONG_DRIVES = ("lap", "traffic")  # plotted on the whole track
 
 
 def demo_episode(task: str, seed: int) -> dict:
@@ -56,14 +57,14 @@ def main(argv: list[str] | None = None) -> None:
     written: list[Path] = []
     for episode in episodes:
         written.append(write_mp4(episode["frames"], args.output / f"camera_{episode['task']}.mp4", episode["fps"]))
-    # Manoeuvres of one track share a plot cropped to them (pass left next to pass right); the lap
-    # gets the whole track.
+    # Manoeuvres of one track share a plot cropped to them (pass left next to pass right); the long
+    # drives (lap, traffic) get the whole track each.
     groups: dict[str, list[dict]] = {}
     for episode in episodes:
-        groups.setdefault("lap" if episode["task"] == "lap" else episode["track"], []).append(episode)
+        groups.setdefault(episode["task"] if episode["task"] in LONG_DRIVES else episode["track"], []).append(episode)
     for name, group in groups.items():
         paths = {episode["task"]: episode["path"] for episode in group}
-        margin = None if name == "lap" else FOCUS_MARGIN_M
+        margin = None if name in LONG_DRIVES else FOCUS_MARGIN_M
         written.append(plot_trajectories(group[0]["geometry"], paths, args.output / f"trajectories_{name}.png",
                                          focus_margin=margin))
     summary = [
