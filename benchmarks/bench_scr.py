@@ -9,13 +9,15 @@ so every loop makes the server do about the same work:
 - env 50 Hz / 10 Hz: `TorcsEnv(backend="scr")` state only with 1 / 5 control steps per env step
   (client, sensor vector, poses, events, the env's checks), counted in control steps.
 Ratios are against the bare loop of the same round; rounds alternate and the best of each kind is
-kept (the machine is shared). With real TORCS built (`make torcs`) the same is measured against our
-robot. Targets: client and env >= 0.7x the bare loop.
+kept (the machine may be shared). With real TORCS built (`make torcs`) the same loops run against
+stock TORCS and our robot (one fresh headless race each). Targets: client and env >= 0.7x the bare
+loop on each server.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
 import subprocess
 import sys
@@ -29,6 +31,7 @@ from torcs_lerobot.scr import ScrClient
 from torcs_lerobot.scr.codec import encode_action, encode_fields, encode_init, parse_fields
 from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl, Simulator
 from torcs_lerobot.tasks import make_scenario
+from torcs_lerobot.torcs import TorcsInstance, race_for_scenario, race_track, torcs_missing_reason
 from torcs_lerobot.tracks import load_track
 
 TASK = "lap"
@@ -58,6 +61,16 @@ def _embedded_server() -> Iterator[int]:
     finally:
         server.terminate()
         server.wait(timeout=10)
+
+
+@contextlib.contextmanager
+def _torcs_robot() -> Iterator[int]:
+    """Stock TORCS racing the same scenario with our SCR robot (headless); yields the robot's port."""
+    scenario = make_scenario(TASK, 0)
+    track = load_track(scenario.track)
+    with TorcsInstance() as instance:
+        instance.launch(race_for_scenario(scenario, race_track(scenario.track), track.length, track.width))
+        yield instance.port
 
 
 def _bare(port: int, steps: int) -> float:
@@ -140,15 +153,30 @@ def _codec_messages_per_s() -> float:
     return count / (time.perf_counter() - start)
 
 
+def _torcs() -> dict:
+    """The same loops against real TORCS, when it is built; never fails the other numbers."""
+    missing = torcs_missing_reason()
+    if missing:
+        return {"skipped": missing}
+    try:
+        return _summary(_rates(_torcs_robot, STEPS))
+    except Exception as error:  # TORCS is a separate install: report what broke, keep the rest
+        return {"error": f"{type(error).__name__}: {error}"}
+
+
 def run() -> dict:
     embedded = _summary(_rates(_embedded_server, STEPS))
+    torcs = _torcs()
     codec = _codec_messages_per_s()
     result = {
         "embedded_server": embedded,
+        "torcs_robot": torcs,
         "codec_encode_parse_per_s": round(codec, 1),
         "targets": {"ratio_vs_bare_udp": TARGET_RATIO, "codec_encode_parse_per_s": TARGET_CODEC_MESSAGES_PER_S},
     }
-    result["meets_targets"] = embedded["meets_target"] and codec >= TARGET_CODEC_MESSAGES_PER_S
+    result["meets_targets"] = (embedded["meets_target"] and torcs.get("meets_target", True)
+                               and codec >= TARGET_CODEC_MESSAGES_PER_S)
+    result["load_average_1min_at_end"] = round(os.getloadavg()[0], 2)
     result["how"] = __doc__.split("\n\n", 1)[1].replace("\n", " ")
     return result
 

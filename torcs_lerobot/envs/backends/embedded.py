@@ -2,48 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from torcs_lerobot.driving import DrivingView, no_events
+from torcs_lerobot.envs.backends.lazy import LazyView
 from torcs_lerobot.sim import CarControl, Scenario, Simulator, StepEvents
 from torcs_lerobot.tracks import TrackGeometry, load_track
-
-
-class SimulatorView(DrivingView):
-    """A `DrivingView` whose sensors are computed on first read, from a snapshot of the race taken at
-    its control step (`Simulator.sensors_later`). A 10 Hz env step holds its command for 5 control
-    steps and reads only the last one's sensors: the other four never cast their rangefinders.
-
-    `sensors` may be given as an array or as the function that computes it; reading it gives the
-    (79,) float32 array either way, so the view behaves as a plain `DrivingView`."""
-
-    def __init__(
-        self,
-        track: TrackGeometry,
-        sensors: np.ndarray | Callable[[], np.ndarray],
-        poses: np.ndarray,
-        dims: np.ndarray,
-        time: float,
-        events: StepEvents,
-        frame: np.ndarray | None = None,
-    ) -> None:
-        super().__init__(track, sensors, poses, dims, time, events, frame)
-
-    @property
-    def sensors(self) -> np.ndarray:
-        if self._sensors is None:
-            self._sensors = self._compute_sensors().astype(np.float32)
-            self._compute_sensors = None
-        return self._sensors
-
-    @sensors.setter
-    def sensors(self, value: np.ndarray | Callable[[], np.ndarray]) -> None:
-        if callable(value):
-            self._sensors, self._compute_sensors = None, value
-        else:
-            self._sensors, self._compute_sensors = np.asarray(value, dtype=np.float32), None
 
 
 class EmbeddedBackend:
@@ -74,5 +38,7 @@ class EmbeddedBackend:
         self.simulator = None
 
     def _view(self, events: StepEvents) -> DrivingView:
+        """The sensors are cast only if read (`Simulator.sensors_later`): see `LazyView`."""
         sim = self.simulator
-        return SimulatorView(sim.track, sim.sensors_later(), sim.car_poses(), sim.car_dims, sim.time, events)
+        later = sim.sensors_later()
+        return LazyView(sim.track, lambda: later().astype(np.float32), sim.car_poses(), sim.car_dims, sim.time, events)

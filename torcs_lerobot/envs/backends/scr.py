@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, SCR_VECTOR_SIZE, DrivingView
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView
+from torcs_lerobot.envs.backends.lazy import LazyView
 from torcs_lerobot.scr import ScrClient
 from torcs_lerobot.sim import CarControl, Scenario, StepEvents
 from torcs_lerobot.sim.sensors import SNAKEOIL_ANGLES
@@ -30,6 +31,12 @@ def sensor_vector(fields: dict[str, list[float]]) -> np.ndarray:
         if len(values) < size:
             flat += [0.0] * (size - len(values))
     return np.array(flat, dtype=np.float32)
+
+
+def _scalar(fields: dict[str, list[float]], name: str) -> np.float32:
+    """One field's first value as the sensor vector holds it (float32; 0 when missing)."""
+    values = fields.get(name)
+    return np.float32(values[0] if values else 0.0)
 
 
 def poses_from_fields(fields: dict[str, list[float]], track: TrackGeometry) -> np.ndarray:
@@ -60,7 +67,7 @@ class ScrBackend:
         self._connected = False
         self._steps = 0
         self._race_start: float | None = None
-        self._last = np.zeros(SCR_VECTOR_SIZE, dtype=np.float32)
+        self._damage = np.float32(0.0)
         self._dims = np.zeros((0, 3))
 
     def reset(self, scenario: Scenario, seed: int | None) -> DrivingView:
@@ -72,8 +79,8 @@ class ScrBackend:
             self._connected = True
         self._steps = 0
         self._race_start = fields["raceTime"][0] if "raceTime" in fields else None
-        self._last = sensor_vector(fields)
-        return self._view(fields, self._last, damage_delta=0.0)
+        self._damage = _scalar(fields, "damage")
+        return self._view(fields, damage_delta=0.0)
 
     def step(self, control: CarControl) -> DrivingView:
         """One control step; `gear=None` is shifted by the client's automatic gearbox."""
@@ -81,30 +88,31 @@ class ScrBackend:
             raise RuntimeError("call reset() before step(): the SCR client has not identified yet")
         fields = self.client.step(control)
         self._steps += 1
-        vector = sensor_vector(fields)
-        damage = SCR_FIELD_SLICES["damage"].start
-        damage_delta = float(vector[damage] - self._last[damage])
-        self._last = vector
-        return self._view(fields, vector, damage_delta)
+        damage = _scalar(fields, "damage")
+        damage_delta, self._damage = float(damage - self._damage), damage
+        return self._view(fields, damage_delta)
 
     def close(self) -> None:
         self.client.close()
         self._connected = False
 
-    def _view(self, fields: dict[str, list[float]], vector: np.ndarray, damage_delta: float) -> DrivingView:
-        poses = poses_from_fields(fields, self.track)
+    def _view(self, fields: dict[str, list[float]], damage_delta: float) -> DrivingView:
+        """Events now (a few scalars); the sensor vector and the poses only if read (`LazyView`)."""
         hit = damage_delta > 0.0
-        near_car = hit and bool(vector[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
+        near_car = hit and bool(sensor_vector(fields)[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
         events = StepEvents(
             car_collision=near_car,
             wall_collision=hit and not near_car,
             damage_delta=damage_delta,
-            off_track=abs(float(vector[SCR_FIELD_SLICES["trackPos"].start])) > 1.0,
+            off_track=abs(float(_scalar(fields, "trackPos"))) > 1.0,
         )
-        if len(self._dims) != len(poses):
-            self._dims = np.tile(np.asarray(CAR1_TRB1_DIMS), (len(poses), 1))  # SCR reports no sizes
-        dims = self._dims
-        return DrivingView(self.track, vector, poses, dims, self._elapsed(fields), events)
+        poses = fields.get("poses")
+        n_cars = len(poses) // 4 if poses and len(poses) % 4 == 0 else 1  # as poses_from_fields reads them
+        if len(self._dims) != n_cars:
+            self._dims = np.tile(np.asarray(CAR1_TRB1_DIMS), (n_cars, 1))  # SCR reports no sizes
+        track = self.track
+        return LazyView(track, lambda: sensor_vector(fields), lambda: poses_from_fields(fields, track), self._dims,
+                        self._elapsed(fields), events)
 
     def _elapsed(self, fields: dict[str, list[float]]) -> float:
         """Seconds since reset: the server's race clock when it sends one. Real TORCS's control
