@@ -159,7 +159,8 @@ def run() -> dict:
         "load_average_1min_at_end": round(os.getloadavg()[0], 2),
         "targets": TARGETS,
         "meets_targets": {
-            "env_vs_bare_simulator": min(r["env_vs_bare"] for r in overhead.values()) >= TARGETS["env_vs_bare_simulator"],
+            "env_vs_bare_simulator": min(r["env_vs_bare"] for r in overhead.values())
+            >= TARGETS["env_vs_bare_simulator"],
             "vector_vs_one_env_2_cores": max(ours) >= TARGETS["vector_vs_one_env_2_cores"],
         },
         "how": __doc__.split("\n\n", 1)[1].replace("\n", " "),

@@ -1,7 +1,8 @@
 """Embedded simulator: control steps/s (state only, one process) and straight-line physics vs TORCS.
 
 One step = one 20 ms control step: 10 physics steps of 2 ms for every car, collisions, and reading
-the ego's SCR sensors (19 rangefinders; computed on first read). Measured alone and with 3 scripted opponents, best of 8 rounds.
+the ego's SCR sensors (19 rangefinders; computed on first read). Measured alone and with 3 scripted
+opponents, best of 8 rounds.
 Physics: full throttle from rest on asphalt (friction 1.2) with the automatic gearbox, 0-100 km/h
 time and the top speed after 90 s. Reference values: the top speed simuv2's own equations give for
 car1-trb1 (engine curve, 6th gear, body + wing drag, rolling resistance; simuv2 applies no drivetrain
@@ -56,8 +57,9 @@ def _steps_per_s(n_opponents: int, steps: int = 500, rounds: int = 8) -> float:
     return best
 
 
-def simuv2_top_speed_kmh(params: CarParams = CarParams(), friction_rolling: float = 0.001) -> float:
+def simuv2_top_speed_kmh(params: CarParams | None = None, friction_rolling: float = 0.001) -> float:
     """Speed where 6th-gear wheel force equals drag + rolling resistance, with simuv2's formulas."""
+    params = params or CarParams()
     p = params.to_record()[0]
     radius = p["wheel_radius"][2]
     ratio = params.gear_ratios[-1] * params.final_drive

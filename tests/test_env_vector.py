@@ -86,7 +86,7 @@ def test_same_trajectories_as_single_envs_with_autoreset(vector_rollout):
         for t, (observation, reward, terminated, truncated, info) in enumerate(steps):
             want_observation, want_reward, want_terminated, want_truncated, want_info = expected[i][t]
             for key in ("pixels", "agent_pos", "sensors"):
-                np.testing.assert_array_equal(observation[key][i], want_observation[key], err_msg=f"env {i} step {t} {key}")
+                np.testing.assert_array_equal(observation[key][i], want_observation[key], err_msg=f"env {i}, step {t}")
             assert reward[i] == pytest.approx(want_reward) and terminated[i] == want_terminated
             assert truncated[i] == want_truncated
             np.testing.assert_array_equal(info["state"]["poses"][i], want_info["state"]["poses"])
@@ -109,7 +109,8 @@ def test_infos_merged_like_gymnasium_and_state_rebuilds_a_view(vector_rollout):
     assert envs.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     info = steps[-1][4]
     assert info["_state"].tolist() == [True] * NUM_ENVS and info["state"]["_poses"].all()
-    assert info["state"]["sensors"].shape == (NUM_ENVS, 79) and info["state"]["events"]["off_track"].shape == (NUM_ENVS,)
+    assert info["state"]["sensors"].shape == (NUM_ENVS, 79)
+    assert info["state"]["events"]["off_track"].shape == (NUM_ENVS,)
     state = {key: info["state"][key][1] for key in ("poses", "dims", "sensors", "time", "track")}
     state["events"] = {name: values[1] for name, values in info["state"]["events"].items() if not name.startswith("_")}
     view = DrivingView.from_state(state)

@@ -15,18 +15,17 @@ from torcs_lerobot.scr.codec import (
     encode_fields,
     encode_init,
     format_number,
+    message_text,
     parse_fields,
     parse_init,
-    message_text,
     read_action,
     scan_fields,
     scan_groups,
 )
 from torcs_lerobot.scr.codec import _simple_fields as fast_path
-from torcs_lerobot.sim import Simulator
+from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl, Simulator
 from torcs_lerobot.tasks import make_scenario
 from torcs_lerobot.tracks import load_track
-from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl
 
 # Expected strings printed by g++ 13 (`std::cout << double`) on this machine.
 CPP_COUT = [

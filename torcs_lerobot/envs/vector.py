@@ -16,6 +16,7 @@ mask), reset seeds `seed + i`, `call` / `get_attr` / `set_attr`. Workers are sta
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import traceback
@@ -146,10 +147,8 @@ class TorcsVectorEnv(VectorEnv):
     def close_extras(self, **kwargs: Any) -> None:
         """Ask every worker to close its envs, then make sure no worker process is left."""
         for pipe in self._pipes:
-            try:
+            with contextlib.suppress(BrokenPipeError, OSError):  # that worker is gone already
                 pipe.send(("close", None))
-            except (BrokenPipeError, OSError):
-                pass  # that worker is gone already
         for process, pipe in zip(self._processes, self._pipes):
             process.join(CLOSE_TIMEOUT_S)
             if process.is_alive():
@@ -174,7 +173,8 @@ class TorcsVectorEnv(VectorEnv):
             except EOFError:
                 ok, payload = False, "the worker process died (killed, or out of memory)"
             if not ok:
-                errors.append(f"worker {index} (envs {self._slices[index].start}..{self._slices[index].stop - 1}): {payload}")
+                envs = self._slices[index]
+                errors.append(f"worker {index} (envs {envs.start}..{envs.stop - 1}): {payload}")
             answers.append(payload)
         if errors:
             self.close()
@@ -257,10 +257,8 @@ def _worker(pipe: Connection, mine: slice, num_envs: int, env_kwargs: dict[str, 
     except KeyboardInterrupt:
         pass  # the main process is being interrupted too; it closes us
     except Exception:
-        try:
+        with contextlib.suppress(BrokenPipeError, OSError):
             pipe.send((False, traceback.format_exc()))
-        except (BrokenPipeError, OSError):
-            pass
     finally:
         for env in envs:
             env.close()

@@ -7,6 +7,7 @@ race (`***restart***`) expects a fresh identification; `***shutdown***` ends the
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import time
 from collections.abc import Sequence
@@ -189,10 +190,9 @@ class ScrClient:
                 self.image = decode_image(state["img"]) if "img" in state else None
 
     def _send(self, message: bytes) -> None:
-        try:
+        # An ICMP "port unreachable" from an earlier send: nobody listens yet, retry later.
+        with contextlib.suppress(ConnectionRefusedError):
             self._require_socket().send(message)
-        except ConnectionRefusedError:
-            pass  # an ICMP "port unreachable" from an earlier send: nobody listens yet, retry later
 
     def _receive_text(self, timeout: float) -> str | None:
         """One datagram as text, or None on timeout or when nothing listens on the port.

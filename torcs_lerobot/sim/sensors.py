@@ -48,7 +48,8 @@ def _offsets() -> dict[str, int]:
 
 OFFSET = _offsets()
 # Numba reads these as compile-time constants.
-ANGLE, CUR_LAP_TIME, DAMAGE, DIST_FROM_START = OFFSET["angle"], OFFSET["curLapTime"], OFFSET["damage"], OFFSET["distFromStart"]
+ANGLE, CUR_LAP_TIME, DAMAGE = OFFSET["angle"], OFFSET["curLapTime"], OFFSET["damage"]
+DIST_FROM_START = OFFSET["distFromStart"]
 DIST_RACED, FUEL, GEAR, LAST_LAP_TIME = OFFSET["distRaced"], OFFSET["fuel"], OFFSET["gear"], OFFSET["lastLapTime"]
 OPPONENTS, RACE_POS, RPM, SPEED_X = OFFSET["opponents"], OFFSET["racePos"], OFFSET["rpm"], OFFSET["speedX"]
 SPEED_Y, SPEED_Z, TRACK, TRACK_POS = OFFSET["speedY"], OFFSET["speedZ"], OFFSET["track"], OFFSET["trackPos"]
@@ -61,7 +62,7 @@ class _Field:
     def __init__(self, name: str, size: int):
         self.start, self.size = OFFSET[name], size
 
-    def __get__(self, sensors: "ScrSensors", owner=None):
+    def __get__(self, sensors: ScrSensors, owner=None):
         if sensors is None:
             return self
         if self.size == 1:
@@ -96,7 +97,9 @@ class ScrSensors:
 
     def __init__(self, values: np.ndarray):
         if values.shape != (SCR_VECTOR_SIZE,):
-            raise ValueError(f"ScrSensors needs a ({SCR_VECTOR_SIZE},) array in SCR_VECTOR_NAMES order, got {values.shape}")
+            raise ValueError(
+                f"ScrSensors needs a ({SCR_VECTOR_SIZE},) array in SCR_VECTOR_NAMES order, got {values.shape}"
+            )
         self.values = values
 
     def as_message_fields(self) -> dict[str, list[float]]:

@@ -18,10 +18,17 @@ from torcs_lerobot.sim.dynamics import CAR_INPUT, CAR_STATE, UPSHIFT_FRACTION
 from torcs_lerobot.sim.params import CarParams
 from torcs_lerobot.sim.scenario import CarSpawn, Scenario
 from torcs_lerobot.sim.sensors import FOCUS_PERIOD, SCR_VECTOR_SIZE, SNAKEOIL_ANGLES, ScrSensors, fill_ego_sensors
-from torcs_lerobot.sim.world import (AUTO_GEAR, EV_CAR, EV_DAMAGE, EV_OFF_TRACK, EV_WALL, TRAFFIC_PLAN,
-                                     control_step, static_z)
+from torcs_lerobot.sim.world import (
+    AUTO_GEAR,
+    EV_CAR,
+    EV_DAMAGE,
+    EV_OFF_TRACK,
+    EV_WALL,
+    TRAFFIC_PLAN,
+    control_step,
+    static_z,
+)
 from torcs_lerobot.tracks import TrackGeometry, load_track
-
 
 MAX_SPAWN_SPEED = 100.0   # m/s; car1-trb1 tops out near 81 m/s
 POSE_FIELDS = ("x", "y", "z", "yaw")
@@ -179,7 +186,8 @@ class Simulator:
             return lambda: values
         cars = self._state_bytes.copy().view(CAR_STATE)
         params, time, angles = self._params, self.time, self._ray_angles.copy()
-        focus_request, focus_valid, width, arrays = self._focus_request, self._focus_valid, self.track.width, self._track_arrays
+        focus_request, focus_valid = self._focus_request, self._focus_valid
+        width, arrays = self.track.width, self._track_arrays
 
         def compute() -> np.ndarray:
             out = np.empty(SCR_VECTOR_SIZE)
