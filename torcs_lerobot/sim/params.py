@@ -87,9 +87,10 @@ class CarParams:
     fuel_cons_factor: float = 1.19             # Engine/fuel cons factor
     # Transmission
     shift_time: float = 0.15                   # Gearbox/shift time, s
-    gear_ratios: tuple[float, ...] = (-4.0, 0.0, 3.0, 1.9, 1.4, 1.1, 0.9, 0.77)                  # Gearbox/gears r,n,1..6
-    gear_efficiency: tuple[float, ...] = (0.957, 1.0, 0.955, 0.957, 0.950, 0.983, 0.948, 0.940)  # Gearbox/gears/efficiency
-    gear_inertia: tuple[float, ...] = (0.0037, 0.0, 0.003, 0.0037, 0.0048, 0.0064, 0.0107, 0.0150)  # Gearbox/gears/inertia
+    # Gearbox/gears r, n, 1..6: ratio, efficiency, inertia
+    gear_ratios: tuple[float, ...] = (-4.0, 0.0, 3.0, 1.9, 1.4, 1.1, 0.9, 0.77)
+    gear_efficiency: tuple[float, ...] = (0.957, 1.0, 0.955, 0.957, 0.950, 0.983, 0.948, 0.940)
+    gear_inertia: tuple[float, ...] = (0.0037, 0.0, 0.003, 0.0037, 0.0048, 0.0064, 0.0107, 0.0150)
     final_drive: float = 4.5                   # Rear Differential/ratio
     differential_efficiency: float = 0.9625    # Rear Differential/efficiency (read; simuv2 applies none to the drive)
     differential_inertia: float = 0.0488       # Rear Differential/inertia, kg m2 (read; simuv2's wheels ignore it)
@@ -116,7 +117,7 @@ class CarParams:
 
     @classmethod
     def from_torcs_xml(cls, car_xml: str | Path = TORCS_DATA_DIR / "cars/car1-trb1/car1-trb1.xml",
-                       category_xml: str | Path = TORCS_DATA_DIR / "categories/trb1.xml") -> "CarParams":
+                       category_xml: str | Path = TORCS_DATA_DIR / "categories/trb1.xml") -> CarParams:
         """Read a car from torcs-data files (category values first, the car's override them)."""
         values: dict[tuple[str, str], float] = {}
         for path in (category_xml, car_xml):
@@ -129,7 +130,8 @@ class CarParams:
             return values[(section, name)]
 
         def per_wheel(kind: str, name: str) -> tuple[float, ...]:
-            return tuple(num(f"{side} {kind}", name) for side in ("Front Right", "Front Left", "Rear Right", "Rear Left"))
+            sides = ("Front Right", "Front Left", "Rear Right", "Rear Left")
+            return tuple(num(f"{side} {kind}", name) for side in sides)
 
         rpm = tuple(num(f"Engine/data points/{i}", "rpm") / RPM_TO_RAD_S
                     for i in range(1, 100) if (f"Engine/data points/{i}", "rpm") in values)
@@ -151,14 +153,16 @@ class CarParams:
             tire_dynamic_friction=per_wheel("Wheel", "dynamic friction"), camber=per_wheel("Wheel", "camber"),
             brake_front_share=num("Brake System", "front-rear brake repartition"),
             brake_max_pressure=num("Brake System", "max pressure"),
-            brake_disk_diameter=per_wheel("Brake", "disk diameter"), brake_piston_area=per_wheel("Brake", "piston area"),
+            brake_disk_diameter=per_wheel("Brake", "disk diameter"),
+            brake_piston_area=per_wheel("Brake", "piston area"),
             brake_mu=per_wheel("Brake", "mu"), brake_inertia=per_wheel("Brake", "inertia"),
             drag_cx=num("Aerodynamics", "Cx"), front_area=num("Aerodynamics", "front area"),
             front_clift=num("Aerodynamics", "front Clift"), rear_clift=num("Aerodynamics", "rear Clift"),
             front_wing_area=num("Front Wing", "area"), front_wing_angle=num("Front Wing", "angle"),
             rear_wing_area=num("Rear Wing", "area"), rear_wing_angle=num("Rear Wing", "angle"),
             engine_rpm_points=rpm, engine_torque_points=torque,
-            revs_max=num("Engine", "revs maxi") / RPM_TO_RAD_S, revs_limiter=num("Engine", "revs limiter") / RPM_TO_RAD_S,
+            revs_max=num("Engine", "revs maxi") / RPM_TO_RAD_S,
+            revs_limiter=num("Engine", "revs limiter") / RPM_TO_RAD_S,
             tickover=num("Engine", "tickover") / RPM_TO_RAD_S, engine_inertia=num("Engine", "inertia"),
             fuel_cons_factor=num("Engine", "fuel cons factor"), shift_time=num("Gearbox", "shift time"),
             gear_ratios=tuple(0.0 if g == "n" else num(f"Gearbox/gears/{g}", "ratio") for g in gears),
@@ -213,7 +217,8 @@ class CarParams:
         record["ride_height"], record["tire_mu"] = self.ride_height, self.tire_mu
         # simuv2 wheel.cpp: C = 2 - asin(dynamic friction) * 2 / pi, B = stiffness / C.
         mf_c = np.array([2.0 - math.asin(r) * 2.0 / math.pi for r in self.tire_dynamic_friction])
-        record["mf_c"], record["mf_b"], record["mf_e"] = mf_c, np.asarray(self.tire_stiffness) / mf_c, self.tire_e_factor
+        record["mf_c"], record["mf_b"] = mf_c, np.asarray(self.tire_stiffness) / mf_c
+        record["mf_e"] = self.tire_e_factor
         # simuv2 wheel.cpp: static camber scales the grip by 1 + 0.05 sin(-camber * 18).
         record["camber_grip"] = 1.0 + 0.05 * np.sin(-18.0 * np.asarray(self.camber))
         record["load_factor_min"], record["load_factor_max"] = self.load_factor_min, self.load_factor_max
