@@ -46,12 +46,9 @@ FAILURE_REWARD = -200.0
 STALL_SPEED_KMH = 2.0
 STALL_TIME = 1.0
 GRACE_TIME = 2.0
-# The sensor fields read every step (one fancy-index and `tolist`: cheaper than a float() per field)...
-_READ = np.array([SCR_FIELD_SLICES[name].start for name in ("angle", "distRaced", "speedX", "trackPos")])
-# ... and those copied into agent_pos: speedX, speedY, speedZ are adjacent in SCR order.
-_SPEEDS = slice(SCR_FIELD_SLICES["speedX"].start, SCR_FIELD_SLICES["speedZ"].start + 1)
-_DAMAGE = SCR_FIELD_SLICES["damage"].start
-assert _SPEEDS.stop - _SPEEDS.start == 3
+# The sensor fields read every step, in one fancy-index and `tolist` (cheaper than a float() per field).
+_READ = np.array([SCR_FIELD_SLICES[name].start
+                  for name in ("angle", "distRaced", "trackPos", "speedX", "speedY", "speedZ", "damage")])
 
 
 class TorcsEnv(gym.Env):
@@ -142,8 +139,9 @@ class TorcsEnv(gym.Env):
         state = self.view.as_state(self.scenario.name)
         self._states = [state]
         self._outcome = None
-        _, dist_raced, _, _ = state["sensors"][_READ].tolist()
-        return self._observation(state["sensors"]), self._info(dist_raced, state, [], ended=False)
+        _, dist_raced, _, *speeds, damage = state["sensors"][_READ].tolist()
+        observation = self._observation(state["sensors"], speeds, damage)
+        return observation, self._info(dist_raced, state, [], ended=False)
 
     def step(self, action):
         if self.view is None:
@@ -170,14 +168,14 @@ class TorcsEnv(gym.Env):
 
         state = view.as_state(self.scenario.name)
         self._states.append(state)
-        angle, dist_raced, speed, track_pos = state["sensors"][_READ].tolist()
-        failures = self._failures(angle, speed, track_pos, state["time"])
+        angle, dist_raced, track_pos, *speeds, damage = state["sensors"][_READ].tolist()
+        failures = self._failures(angle, speeds[0], track_pos, state["time"])
         terminated = bool(failures)
         reward = dist_raced - start_raced + (FAILURE_REWARD if terminated else 0.0)
         out_of_steps = self.episode_steps is not None and self._steps >= self.episode_steps
         truncated = not terminated and (state["time"] >= self.scenario.max_time or out_of_steps)
         info = self._info(dist_raced, state, failures, ended=terminated or truncated)
-        return self._observation(state["sensors"]), reward, terminated, truncated, info
+        return self._observation(state["sensors"], speeds, damage), reward, terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array" or self.view is None:
@@ -206,11 +204,8 @@ class TorcsEnv(gym.Env):
             failures.append("backwards")
         return failures
 
-    def _observation(self, sensors: np.ndarray) -> dict[str, np.ndarray]:
-        aux = np.empty(len(AUX_NAMES), dtype=np.float32)
-        aux[0:3] = sensors[_SPEEDS]
-        aux[3:9] = self._previous_actions
-        aux[9] = sensors[_DAMAGE]
+    def _observation(self, sensors: np.ndarray, speeds: list[float], damage: float) -> dict[str, np.ndarray]:
+        aux = np.array((*speeds, *self._previous_actions, damage), dtype=np.float32)  # AUX_NAMES order
         pixels = self._camera_frame() if self.observe_image else np.zeros((*self.image_size, 3), dtype=np.uint8)
         return {"pixels": pixels, "agent_pos": aux, "sensors": sensors.copy()}
 
