@@ -10,8 +10,13 @@ accuracy on labelled expert pairs recorded on evaluation seeds (its Table 1). Se
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
+import torch
+
+FAILURE_KINDS = ("collision", "off_track", "stalled", "backwards")
 
 
 def best_assignment_accuracy(codes: np.ndarray, truths: np.ndarray, k: int) -> float:
@@ -26,3 +31,143 @@ def best_assignment_accuracy(codes: np.ndarray, truths: np.ndarray, k: int) -> f
         mapped = np.asarray(mapping)[codes]
         best = max(best, float(np.mean(mapped == truths)))
     return best
+
+
+# -- loading and driving ----------------------------------------------------------------------------
+
+def load_policy(path: str | Path, device: str = "cpu", **overrides):
+    """A saved policy and its processors through LeRobot's factory (any checkpoint's pretrained_model)."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+    config = PreTrainedConfig.from_pretrained(path)
+    config.device = device
+    for key, value in overrides.items():
+        setattr(config, key, value)
+    policy = get_policy_class(config.type).from_pretrained(path, config=config)
+    policy.eval()
+    preprocessor, postprocessor = make_pre_post_processors(
+        config, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}}
+    )
+    return policy, preprocessor, postprocessor
+
+
+@dataclass
+class EpisodeResult:
+    seed: int
+    code: int  # -1: no code (or chosen per step by an encoder)
+    dist_raced: float
+    env_return: float
+    frames: int
+    failures: list[str]
+    behaviour: int
+    is_success: bool
+    trajectory: list[list[float]] = field(default_factory=list)  # ego world x, y per frame
+
+
+def make_eval_env(task: str, max_frames: int, image_size: tuple[int, int], fps: int = 10, observe_image: bool = True):
+    import gymnasium as gym
+
+    import torcs_lerobot  # noqa: F401  (registers the env)
+    from torcs_lerobot.envs import ENV_ID
+
+    return gym.make(ENV_ID, task=task, control_steps_per_step=50 // fps, image_size=tuple(image_size),
+                    episode_steps=max_frames, observe_image=observe_image)  # fmt: skip
+
+
+def drive_policy(env, policy, batch_of, seed: int, code: int, video: list | None = None) -> EpisodeResult:
+    """One deterministic episode (the policy mean) with latent code `code` (-1: the policy's own choice)."""
+    from torcs_lerobot.training.rollout import policy_observations
+
+    observation, info = env.reset(seed=seed)
+    policy.reset()
+    k = getattr(policy.config, "latent_dim", 0)
+    latent = torch.nn.functional.one_hot(torch.tensor([code]), k).float().to(batch_of.device) if code >= 0 else None
+    trajectory = [info["state"]["poses"][0, :2].tolist()]
+    total, frames = 0.0, 0
+    while True:
+        batch = batch_of({key: value[None] for key, value in policy_observations(observation).items()})
+        with torch.no_grad():
+            action = policy.select_action(batch, latent) if latent is not None else policy.select_action(batch)
+        observation, reward, terminated, truncated, info = env.step(action[0].cpu().numpy())
+        total += float(reward)
+        frames += 1
+        trajectory.append(info["state"]["poses"][0, :2].tolist())
+        if video is not None:
+            video.append(env.render())
+        if terminated or truncated:
+            break
+    return EpisodeResult(seed, code, float(info["dist_raced"]), total, frames, list(info["failures"]),
+                         int(info["behaviour"]), bool(info["is_success"]), trajectory)  # fmt: skip
+
+
+def summarise(episodes: list[EpisodeResult]) -> dict:
+    """Distance (mean, spread, distribution), returns and failure rates of a set of episodes."""
+    dist = np.array([e.dist_raced for e in episodes])
+    counts, edges = np.histogram(dist, bins=10)
+    return {
+        "episodes": len(episodes),
+        "dist_mean": float(dist.mean()), "dist_std": float(dist.std()), "dist_min": float(dist.min()),
+        "dist_median": float(np.median(dist)), "dist_max": float(dist.max()),
+        "dist_histogram": counts.tolist(), "dist_bin_edges": edges.tolist(),
+        "return_mean": float(np.mean([e.env_return for e in episodes])),
+        "frames_mean": float(np.mean([e.frames for e in episodes])),
+        "success_rate": float(np.mean([e.is_success for e in episodes])),
+        **{f"{kind}_rate": float(np.mean([kind in e.failures for e in episodes])) for kind in FAILURE_KINDS},
+    }  # fmt: skip
+
+
+# -- expert pairs on evaluation seeds (InfoGAIL's Table 1 measure) ----------------------------------
+def expert_pairs(task: str, seeds, max_frames: int, image_size: tuple[int, int], fps: int = 10) -> dict:
+    """Drive the scripted expert of `task` on `seeds` through the env: observations under policy keys,
+    actions and the per-frame labels, each frame's episode index and the ego's world x, y."""
+    from torcs_lerobot.experts import make_expert
+    from torcs_lerobot.training.rollout import policy_observations
+
+    env = make_eval_env(task, max_frames, image_size, fps)
+    expert = make_expert("scripted", task)
+    rows: dict[str, list] = {"observations": [], "actions": [], "labels": [], "episodes": [], "xy": []}
+    for episode, seed in enumerate(seeds):
+        observation, _ = env.reset(seed=int(seed))
+        expert.reset(env.unwrapped.scenario, env.unwrapped.view)
+        done = False
+        while not done:
+            view = env.unwrapped.view
+            control = expert.act(view)
+            action = np.array([control.steer, control.accel, control.brake], dtype=np.float32)
+            rows["observations"].append(policy_observations(observation))
+            rows["actions"].append(action)
+            rows["labels"].append(expert.label(view))
+            rows["episodes"].append(episode)
+            rows["xy"].append(view.poses[0, :2].copy())
+            observation, _, terminated, truncated, _ = env.step(action)
+            done = terminated or truncated
+    env.close()
+    observations = {key: np.stack([o[key] for o in rows["observations"]]) for key in rows["observations"][0]}
+    return {"observations": observations, "actions": np.stack(rows["actions"]), "labels": np.array(rows["labels"]),
+            "episodes": np.array(rows["episodes"]), "xy": np.array(rows["xy"])}  # fmt: skip
+
+
+@torch.no_grad()
+def posterior_codes(policy, batch_of, pairs: dict, causal: bool, chunk: int = 256) -> np.ndarray:
+    """argmax Q(c | s, a) for every expert pair; the causal encoder runs frame by frame on c_{t-1}."""
+    from torcs_lerobot.training.buffer import take
+
+    n = len(pairs["actions"])
+    if not causal:
+        codes = []
+        for start in range(0, n, chunk):
+            rows = np.arange(start, min(n, start + chunk))
+            batch = batch_of(take(pairs["observations"], rows), pairs["actions"][rows])
+            codes.append(policy.posterior_logits(batch, batch["action"]).argmax(-1).cpu().numpy())
+        return np.concatenate(codes)
+    k = policy.config.latent_dim
+    codes = np.zeros(n, dtype=np.int64)
+    prev = None
+    for t in range(n):
+        if t == 0 or pairs["episodes"][t] != pairs["episodes"][t - 1]:
+            prev = torch.zeros(1, k, device=batch_of.device)
+        batch = batch_of(take(pairs["observations"], np.array([t])), pairs["actions"][t : t + 1])
+        codes[t] = int(policy.posterior_logits(batch, batch["action"], prev).argmax(-1))
+        prev = torch.nn.functional.one_hot(torch.tensor([codes[t]]), k).float().to(batch_of.device)
+    return codes

@@ -132,48 +132,22 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         returns = torch.cat([s["returns"] for s in scored])
         advantages = advantages / (advantages.std() + 1e-8)  # the official code divides by the std
         batch = batch_of(observations, actions)
-        action = batch["action"]
         latent = None if latents is None else torch.as_tensor(latents, device=device)
         value_loss = fit_value(policy, optimizers["value"], batch, latent, returns, loop, rng)
 
         # 5. Policy: a TRPO step (or PPO epochs) on the surrogate plus the entropy bonus.
-        with torch.no_grad():
-            old = policy.action_distribution(batch, latent)
-            old_log_prob = old.log_prob(action)
-
-        def surrogate() -> torch.Tensor:
-            ratio = torch.exp(policy.log_prob(batch, latent, action) - old_log_prob)
-            return (ratio * advantages).mean() + loop.entropy_coef * policy.entropy(batch, latent).mean()
-
-        def mean_kl() -> torch.Tensor:
-            return kl_divergence(old, policy.action_distribution(batch, latent)).mean()
-
-        # The Fisher-vector products run on a subsample of the steps (the line search checks them all).
-        fisher_rows = torch.as_tensor(rng.choice(len(action), size=max(1, int(loop.fisher_fraction * len(action))), replace=False))
-        fisher_batch = {key: value[fisher_rows] for key, value in batch.items() if torch.is_tensor(value)}
-        fisher_latent = None if latent is None else latent[fisher_rows]
-        with torch.no_grad():
-            fisher_old = policy.action_distribution(fisher_batch, fisher_latent)
-
-        def fisher_kl() -> torch.Tensor:
-            return kl_divergence(fisher_old, policy.action_distribution(fisher_batch, fisher_latent)).mean()
-
-        if loop.update == "trpo":
-            update = trpo_step(policy.actor_parameters(), surrogate, mean_kl, loop.trpo, fisher_kl)
-            update_info = {"trpo_accepted": update.accepted, "trpo_step": update.step_fraction, "kl": update.kl}
-        else:
-            update_info = ppo_update(policy, optimizers["actor"], batch, latent, action, old_log_prob, advantages, loop, rng)
-            update_info["kl"] = float(mean_kl().detach())
+        update_info = update_policy(policy, optimizers.get("actor"), batch, latent, advantages, loop, rng)
 
         # 6. Metrics, progress bar, checkpoint.
-        row = {"iteration": iteration + 1, "minutes": (time.monotonic() - t_start) / 60, "episodes": state["episodes"], "env_steps": int(sum(map(len, paths))),
-               **path_metrics(paths, scored, loop.gamma, k), **critic_info, "posterior_loss": posterior_loss,
-               "value_loss": value_loss, **update_info}  # fmt: skip
+        row = {"iteration": iteration + 1, "minutes": (time.monotonic() - t_start) / 60, "episodes": state["episodes"],
+               "env_steps": int(sum(map(len, paths))), **path_metrics(paths, scored, loop.gamma, k), **critic_info,
+               "posterior_loss": posterior_loss, "value_loss": value_loss, **update_info}  # fmt: skip
         if k and not causal:
             row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, expert, expert_probe, k)
         metrics.write(row)
         bar.set_postfix(dist=f"{row['dist_mean']:.0f}", ret=f"{row['return_discounted']:.1f}",
-                        code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}", w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip
+                        code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}",
+                        w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip
         state["iteration"] = iteration + 1
         out_of_time = cfg.time_limit_min is not None and time.monotonic() - t_start > 60 * cfg.time_limit_min
         if state["iteration"] % cfg.save_freq == 0 or state["iteration"] == loop.iterations or out_of_time:
@@ -263,6 +237,39 @@ def fit_value(policy, optimizer, batch, latent, returns, loop, rng) -> float:
     return float(loss.detach())
 
 
+def update_policy(policy, optimizer, batch, latent, advantages, loop, rng) -> dict:
+    """TRPO (the official code's update) or PPO on the surrogate E[ratio * A] + entropy_coef * H."""
+    action = batch["action"]
+    with torch.no_grad():
+        old = policy.action_distribution(batch, latent)
+        old_log_prob = old.log_prob(action)
+
+    def mean_kl() -> torch.Tensor:
+        return kl_divergence(old, policy.action_distribution(batch, latent)).mean()
+
+    if loop.update == "ppo":
+        info = ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng)
+        return info | {"kl": float(mean_kl().detach())}
+
+    def surrogate() -> torch.Tensor:
+        ratio = torch.exp(policy.log_prob(batch, latent, action) - old_log_prob)
+        return (ratio * advantages).mean() + loop.entropy_coef * policy.entropy(batch, latent).mean()
+
+    # The Fisher-vector products run on a subsample of the steps (the line search checks them all).
+    size = max(1, int(loop.fisher_fraction * len(action)))
+    rows = torch.as_tensor(rng.choice(len(action), size=size, replace=False))
+    fisher_batch = {key: value[rows] for key, value in batch.items() if torch.is_tensor(value)}
+    fisher_latent = None if latent is None else latent[rows]
+    with torch.no_grad():
+        fisher_old = policy.action_distribution(fisher_batch, fisher_latent)
+
+    def fisher_kl() -> torch.Tensor:
+        return kl_divergence(fisher_old, policy.action_distribution(fisher_batch, fisher_latent)).mean()
+
+    update = trpo_step(policy.actor_parameters(), surrogate, mean_kl, loop.trpo, fisher_kl)
+    return {"trpo_accepted": update.accepted, "trpo_step": update.step_fraction, "kl": update.kl}
+
+
 def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng) -> dict:
     """PPO epochs over shuffled minibatches of this iteration's steps."""
     n, loss = len(action), torch.tensor(float("nan"))
@@ -270,7 +277,8 @@ def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantage
         for rows in torch.as_tensor(rng.permutation(n)).split(loop.ppo_batch):
             sub = {key: value[rows] for key, value in batch.items() if torch.is_tensor(value)}
             sub_latent = None if latent is None else latent[rows]
-            loss = ppo_loss(policy.log_prob(sub, sub_latent, action[rows]), old_log_prob[rows], advantages[rows], loop.ppo_clip)
+            log_prob = policy.log_prob(sub, sub_latent, action[rows])
+            loss = ppo_loss(log_prob, old_log_prob[rows], advantages[rows], loop.ppo_clip)
             loss = loss - loop.entropy_coef * policy.entropy(sub, sub_latent).mean()
             step(optimizer, loss)
     return {"ppo_loss": float(loss.detach())}
@@ -280,7 +288,8 @@ def path_metrics(paths, scored, gamma: float, k: int) -> dict:
     """Distance, returns, failure rates, and per code: distance and the behaviour shown."""
     dist = np.array([p.dist_raced for p in paths])
     row = {
-        "dist_mean": float(dist.mean()), "dist_std": float(dist.std()), "length_mean": float(np.mean([len(p) for p in paths])),
+        "dist_mean": float(dist.mean()), "dist_std": float(dist.std()),
+        "length_mean": float(np.mean([len(p) for p in paths])),
         "return_discounted": float(np.mean([discounted_sum(s["terms"].total, gamma) for s in scored])),
         "env_return": float(np.mean([p.env_rewards.sum() for p in paths])),
         "failure_rate": float(np.mean([p.terminated for p in paths])),
@@ -292,7 +301,8 @@ def path_metrics(paths, scored, gamma: float, k: int) -> dict:
         mine = [p for p in coded if p.code == code]
         row[f"dist_code{code}"] = float(np.mean([p.dist_raced for p in mine])) if mine else float("nan")
         for behaviour in range(k):
-            row[f"code{code}_behaviour{behaviour}"] = float(np.mean([p.behaviour == behaviour for p in mine])) if mine else float("nan")
+            shown = [p.behaviour == behaviour for p in mine]
+            row[f"code{code}_behaviour{behaviour}"] = float(np.mean(shown)) if mine else float("nan")
     if coded:
         row["code_behaviour_acc"] = best_assignment_accuracy([p.code for p in coded], [p.behaviour for p in coded], k)
     return row
@@ -337,6 +347,7 @@ def pretrain_vae(policy, expert, batch_of: Batcher, loop, rng) -> None:
     for i in tqdm(range(loop.vae_steps), desc="VAE pre-training", leave=False):
         rows = (rng.choice(starts, size=loop.vae_batch)[:, None] + np.arange(length)).reshape(-1)
         flat = batch_of(take(expert.observations, rows), expert.actions[rows])
-        sequence = {key: v.reshape(loop.vae_batch, length, *v.shape[1:]) for key, v in flat.items() if torch.is_tensor(v)}
+        sequence = {key: v.reshape(loop.vae_batch, length, *v.shape[1:])
+                    for key, v in flat.items() if torch.is_tensor(v)}  # fmt: skip
         loss, _ = policy.vae_loss(sequence, policy.gumbel_temperature(i))
         step(optimizer, loss)

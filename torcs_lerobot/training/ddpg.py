@@ -94,8 +94,9 @@ def train_ddpg(cfg: TorcsTrainConfig) -> Path:
             action = np.clip(action + rng.normal(0.0, ddpg.noise_std, action.shape), low, high).astype(np.float32)
         next_observation, reward, terminated, truncated, infos = envs.step(action)
         next_observation = {key: policy_observations(next_observation)[key] for key in KEYS}
-        buffer.add({**{f"obs/{k}": v for k, v in observation.items()}, "action": action, "reward": reward.astype(np.float32),
-                    **{f"next/{k}": v for k, v in next_observation.items()}, "terminated": terminated})  # fmt: skip
+        buffer.add({**{f"obs/{k}": v for k, v in observation.items()}, "action": action,
+                    "reward": reward.astype(np.float32), "terminated": terminated,
+                    **{f"next/{k}": v for k, v in next_observation.items()}})  # fmt: skip
         episode_return += reward
         state["env_steps"] += envs.num_envs
         bar.update(envs.num_envs)
@@ -136,16 +137,17 @@ def train_ddpg(cfg: TorcsTrainConfig) -> Path:
             state["iteration"] += 1
             dist = np.array([d for d, _ in finished]) if finished else np.array([np.nan])
             row = {"iteration": state["iteration"], "minutes": (time.monotonic() - t_start) / 60,
-                   "env_steps": state["env_steps"], "episodes": state["episodes"], "dist_mean": float(np.nanmean(dist)),
-                   "dist_std": float(np.nanstd(dist)), "env_return": float(np.mean([r for _, r in finished])) if finished else None,
-                   **losses}  # fmt: skip
+                   "env_steps": state["env_steps"], "episodes": state["episodes"],
+                   "dist_mean": float(np.nanmean(dist)), "dist_std": float(np.nanstd(dist)),
+                   "env_return": float(np.mean([r for _, r in finished])) if finished else None, **losses}  # fmt: skip
             metrics.write(row)
             bar.set_postfix(dist=f"{row['dist_mean']:.0f}", critic=f"{losses['critic_loss']:.2f}")
             finished = []
             out_of_time = cfg.time_limit_min is not None and time.monotonic() - t_start > 60 * cfg.time_limit_min
             if state["iteration"] % cfg.save_freq == 0 or at_end or out_of_time:
                 total = max(ddpg.steps // ddpg.log_every, state["iteration"])
-                save_checkpoint(out, state["iteration"], total, cfg, policy, preprocessor, postprocessor, optimizers, state)
+                save_checkpoint(out, state["iteration"], total, cfg, policy, preprocessor, postprocessor,
+                                optimizers, state)  # fmt: skip
             if out_of_time:
                 break
     envs.close()

@@ -47,7 +47,9 @@ def parse_roots(root: str) -> list[Path]:
         raise ValueError("--dataset.root is empty: give one or more recorded dataset folders, comma-separated")
     for path in roots:
         if not (path / "meta" / "info.json").exists():
-            raise ValueError(f"--dataset.root {path} is not a LeRobot dataset (no meta/info.json): record one with torcs-record")
+            raise ValueError(
+                f"--dataset.root {path} is not a LeRobot dataset (no meta/info.json): record one with torcs-record"
+            )
     return roots
 
 

@@ -1,0 +1,140 @@
+"""Learning targets (InfoGAIL, Li, Song, Ermon 2017; Directed-InfoGAIL, Sharma et al. 2019): train on
+the embedded backend with torcs-train, evaluate with torcs-eval on EVAL_SEEDS, compare with the targets.
+
+Each run is one torcs-train process with a 28-minute wall budget on this 2-core machine, then
+torcs-eval (100 held-out episodes per code, posterior accuracy on expert pairs recorded on evaluation
+seeds). The suite runs piecewise: `LEARNING_RUNS=infogail_pass:1,infogail_pass:2 python -m
+benchmarks.run learning` runs those (run:training seed) and merges them into results/learning.json,
+so each result is kept as it lands; `LEARNING_EVAL_ONLY=1` only evaluates runs already trained.
+
+CPU sizing (every run alike, nothing tuned on evaluation seeds): a 56x100 camera instead of the
+brief's 110x200, and small networks (CNN 16/32/32/32, trunk convs 32 instead of 256, MLP 128-64);
+the schedule is torcs-train's default (InfoGAIL's official values, scaled down: see config.py).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+WORK = ROOT / "outputs" / "bench_learning"
+RESULTS = Path(__file__).parent / "results"
+BIN = Path(sys.executable).parent
+IMAGE = (56, 100)
+TIME_LIMIT_MIN = 28
+DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
+         "traffic": ("traffic",)}  # fmt: skip
+SMALL_NETS = (
+    "--policy.cnn_channels=[16,32,32,32]", "--policy.trunk_channels=32", "--policy.hidden_dims=[128,64]",
+    "--policy.critic_channels=[16,32,32]", "--policy.log_std_init=-2.0",
+)  # fmt: skip
+LOOP = ("--loop.iterations=200", "--loop.paths_per_iteration=10", "--loop.first_paths=10", "--loop.bc.steps=150",
+        "--loop.value_steps=10", "--loop.value_batch=64", "--loop.posterior_steps=20")  # fmt: skip
+# run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
+RUNS = {
+    "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP),
+    # the official code's turn reward: 1.2 + 0.2 D + log Q
+    "infogail_turn": ("infogail", "turn", SMALL_NETS + LOOP + ("--loop.reward.survival_bonus=1.2",
+                                                                "--loop.reward.critic_weight=0.2")),
+    "gail_traffic": ("gail", "traffic", SMALL_NETS + LOOP + ("--env.max_frames=500",)),
+    "infogail_traffic": ("infogail", "traffic", SMALL_NETS + LOOP + ("--env.max_frames=500",)),
+    "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + ("--env.max_frames=140",)),
+    "ddpg_traffic": ("ddpg", "traffic", ("--env.max_frames=500", "--ddpg.steps=200000")),
+}  # fmt: skip
+TARGETS = {
+    "infogail_pass": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
+    "infogail_turn": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
+    "causal_infogail_mixed": {"subtask_accuracy_per_frame": 0.90},
+}
+PAPER = {"infogail_pass": {"posterior_accuracy_expert_pairs": 0.819, "supervised_cnn": 0.908},
+         "traffic_distance": {"bc": 701.83, "gail": 914.45, "infogail": 1226.68, "human": 1203.51}}  # fmt: skip
+
+
+def _console(script: str, *args: str, log: Path) -> None:
+    with log.open("a") as out:
+        subprocess.run([str(BIN / script), *map(str, args)], stdout=out, stderr=subprocess.STDOUT, check=True, cwd=ROOT)
+
+
+def demonstrations(family: str) -> list[Path]:
+    """The brief's 10 expert trajectories per setting, recorded once (training seeds from 0)."""
+    roots = []
+    for task in DEMOS[family]:
+        root = WORK / "datasets" / task
+        if not (root / "meta" / "info.json").exists():
+            shutil.rmtree(root, ignore_errors=True)
+            root.parent.mkdir(parents=True, exist_ok=True)
+            _console("torcs-record", "--task", task, "--episodes", "10", "--image-size", f"{IMAGE[0]}x{IMAGE[1]}",
+                     "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
+        roots.append(root)
+    return roots
+
+
+def train(name: str, seed: int, out: Path) -> None:
+    policy_type, family, extra = RUNS[name]
+    roots = ",".join(map(str, demonstrations(family)))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _console("torcs-train", f"--policy.type={policy_type}", "--policy.device=cpu", "--policy.push_to_hub=false",
+             f"--dataset.root={roots}", f"--env.task={family}", f"--env.image_size=[{IMAGE[0]},{IMAGE[1]}]",
+             *extra, f"--seed={seed}", f"--time_limit_min={TIME_LIMIT_MIN}", "--save_freq=5", f"--output_dir={out}",
+             log=out.with_suffix(".log"))  # fmt: skip
+
+
+def evaluate(name: str, out: Path) -> dict:
+    """torcs-eval of the run's last checkpoint; the numbers kept in learning.json."""
+    _, family, _ = RUNS[name]
+    frames = {"traffic": 500, "mixed": 140}.get(family, 60)
+    eval_dir = out.parent / f"{out.name}_eval"
+    _console("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", f"--task={family}",
+             "--episodes=100", "--expert_episodes=20", f"--max_frames={frames}", f"--output_dir={eval_dir}",
+             log=out.with_suffix(".eval.log"))  # fmt: skip
+    report = json.loads((eval_dir / "eval.json").read_text())
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines() if line.strip()]
+    plots = RESULTS / "learning" / out.name
+    plots.mkdir(parents=True, exist_ok=True)
+    for png in eval_dir.glob("*.png"):
+        shutil.copy(png, plots / png.name)
+    keep = ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame")
+    return {
+        "training_minutes": rows[-1]["minutes"], "iterations": rows[-1]["iteration"],
+        "episodes_trained": rows[-1].get("episodes"), "last_training_row": rows[-1],
+        "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
+        "per_code": {c: {k: v for k, v in s.items() if "histogram" not in k and "bin_edges" not in k}
+                     for c, s in report["per_code"].items()},
+        **{k: report[k] for k in keep if k in report},
+    }  # fmt: skip
+
+
+def _verdicts(name: str, results: dict) -> dict:
+    """Each target of the run: the spread over seeds and whether every seed reached it."""
+    out = {}
+    for key, target in TARGETS.get(name, {}).items():
+        values = [r[key] for r in results.values() if key in r]
+        if values:
+            out[key] = {"target": target, "per_seed": values, "min": min(values), "max": max(values),
+                        "met": all(v >= target for v in values)}  # fmt: skip
+    return out
+
+
+def run() -> dict:
+    wanted = os.environ.get("LEARNING_RUNS", "infogail_pass:1,infogail_pass:2,infogail_pass:3")
+    eval_only = os.environ.get("LEARNING_EVAL_ONLY") == "1"
+    previous = RESULTS / "learning.json"
+    runs = json.loads(previous.read_text()).get("runs", {}) if previous.exists() else {}
+    for item in wanted.split(","):
+        name, seed = item.split(":")
+        out = WORK / f"{name}_s{seed}"
+        if not eval_only:
+            shutil.rmtree(out, ignore_errors=True)
+            train(name, int(seed), out)
+        runs.setdefault(name, {"type": RUNS[name][0], "task": RUNS[name][1], "args": list(RUNS[name][2]), "seeds": {}})
+        runs[name]["seeds"][seed] = evaluate(name, out)
+        runs[name]["targets"] = _verdicts(name, runs[name]["seeds"])
+        previous.write_text(json.dumps({"runs": runs}, indent=2, default=float))  # keep each result as it lands
+    return {"runs": runs, "paper": PAPER, "image_size": list(IMAGE), "time_limit_min": TIME_LIMIT_MIN,
+            "measured": "torcs-train (embedded backend, CPU), then torcs-eval on EVAL_SEEDS from 10000, "
+                        "100 episodes per code"}  # fmt: skip

@@ -1,0 +1,162 @@
+"""`torcs-eval`: drive a checkpoint on the held-out EVAL_SEEDS for each latent code and report.
+
+    torcs-eval --policy.path=OUT/checkpoints/last/pretrained_model --task=pass --episodes=100 --output_dir=EVAL
+
+Writes EVAL/eval.json (every measure, per code and overall), rollout videos per code, a top-down
+plot of one seed's rollouts per code beside the experts', and the training curves when the
+checkpoint's run folder holds metrics.jsonl; prints a table.
+"""
+
+import json
+import logging
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from lerobot.configs import parser
+from lerobot.utils.import_utils import register_third_party_plugins
+
+from torcs_lerobot.tasks import EVAL_SEEDS, family_of, task_spec
+
+SIDES = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",)}
+
+
+@dataclass
+class PolicyRef:
+    path: str = ""  # a pretrained_model folder (torcs-train or lerobot-train checkpoint)
+    device: str = "cpu"
+
+
+@dataclass
+class TorcsEvalConfig:
+    policy: PolicyRef = field(default_factory=PolicyRef)
+    task: str = "pass"
+    episodes: int = 100  # per code, on EVAL_SEEDS from first_seed on
+    first_seed: int = EVAL_SEEDS.start
+    max_frames: int = 60
+    fps: int = 10
+    expert_episodes: int = 20  # per side, expert pairs on evaluation seeds for the posterior's accuracy
+    videos: int = 1  # rollout videos per code
+    output_dir: str = "outputs/eval"
+
+    def validate(self) -> range:
+        if not self.policy.path or not (Path(self.policy.path) / "config.json").exists():
+            raise ValueError(f"--policy.path={self.policy.path!r} is not a saved policy folder (no config.json)")
+        seeds = range(self.first_seed, self.first_seed + max(self.episodes, self.expert_episodes))
+        if seeds.start < EVAL_SEEDS.start or seeds.stop > EVAL_SEEDS.stop:
+            raise ValueError(f"seeds {seeds.start}..{seeds.stop - 1} leave EVAL_SEEDS {EVAL_SEEDS}: lower --episodes")
+        return seeds
+
+
+@parser.wrap()
+def evaluate(cfg: TorcsEvalConfig) -> dict:
+    import torch
+
+    from torcs_lerobot.evaluation.plots import plot_code_trajectories, plot_training_curves
+    from torcs_lerobot.evaluation.policy_eval import (
+        best_assignment_accuracy,
+        drive_policy,
+        expert_pairs,
+        load_policy,
+        make_eval_env,
+        posterior_codes,
+        summarise,
+    )  # fmt: skip
+    from torcs_lerobot.render import write_mp4
+    from torcs_lerobot.tracks import load_track
+    from torcs_lerobot.training.factory import Batcher
+
+    seeds = cfg.validate()
+    out = Path(cfg.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    policy, preprocessor, _ = load_policy(cfg.policy.path, cfg.policy.device)
+    batch_of = Batcher(preprocessor, torch.device(cfg.policy.device))
+    image = policy.config.input_features.get("observation.image")
+    image_size = tuple(image.shape[1:]) if image is not None else (110, 200)
+    k = getattr(policy.config, "latent_dim", 0)
+    causal = policy.config.type == "causal_infogail"
+    codes = list(range(k)) if k and not causal else [-1]  # the causal encoder picks its own codes
+
+    # 1. The policy on evaluation seeds, once per code.
+    env = make_eval_env(cfg.task, cfg.max_frames, image_size, cfg.fps, observe_image=image is not None)
+    episodes = {}
+    for code in codes:
+        episodes[code] = []
+        for n, seed in enumerate(seeds[: cfg.episodes]):
+            frames = [] if n < cfg.videos else None
+            episodes[code].append(drive_policy(env, policy, batch_of, seed, code, frames))
+            if frames:
+                write_mp4(frames, out / f"video_code{code}_seed{seed}.mp4", cfg.fps)
+    env.close()
+    everything = [e for runs in episodes.values() for e in runs]
+    report = {"policy": cfg.policy.path, "type": policy.config.type, "task": cfg.task,
+              "seeds": [seeds.start, seeds.start + cfg.episodes - 1], "overall": summarise(everything),
+              "per_code": {str(c): summarise(runs) for c, runs in episodes.items()}}  # fmt: skip
+
+    # 2. Which behaviour each code produced (the judge), and code -> behaviour under the best assignment.
+    if family_of(cfg.task) in ("pass", "turn"):
+        for code, runs in episodes.items():
+            shown = np.array([e.behaviour for e in runs])
+            report["per_code"][str(code)]["behaviour_counts"] = {str(b): int((shown == b).sum()) for b in (-1, 0, 1)}
+        if k and not causal:
+            report["code_behaviour_accuracy"] = best_assignment_accuracy(
+                [e.code for e in everything], [e.behaviour for e in everything], k
+            )
+
+    # 3. The posterior on labelled expert pairs recorded on evaluation seeds (InfoGAIL's Table 1).
+    family = family_of(cfg.task)
+    experts = {}
+    if k and family in SIDES:
+        experts = {t: expert_pairs(t, seeds[: cfg.expert_episodes], cfg.max_frames if family != "mixed" else 140,
+                                   image_size, cfg.fps) for t in SIDES[family]}  # fmt: skip
+        predicted = np.concatenate([posterior_codes(policy, batch_of, p, causal) for p in experts.values()])
+        labels = np.concatenate([p["labels"] for p in experts.values()])
+        if family == "mixed":  # sub-task per frame: kind (pass/turn) for K < 4 codes, else the sub-task id
+            labels = labels // 2 if k < 4 else labels
+            report["subtask_accuracy_per_frame"] = best_assignment_accuracy(predicted, labels, max(k, labels.max() + 1))
+        else:
+            report["posterior_accuracy_expert_pairs"] = best_assignment_accuracy(predicted, labels, k)
+        report["expert_pairs"] = int(len(labels))
+
+    # 4. Plots: one seed's rollouts per code beside the experts', and the training curves.
+    track = load_track(task_spec(cfg.task).track)
+    trajectories = {f"code {c}" if c >= 0 else "policy": np.array(runs[0].trajectory) for c, runs in episodes.items()}
+    for task_name, pairs in experts.items():
+        trajectories[f"expert {task_name}"] = pairs["xy"][pairs["episodes"] == 0]
+    plot_code_trajectories(track, trajectories, out / "trajectories.png", f"{policy.config.type} on seed {seeds.start}")
+    metrics = Path(cfg.policy.path).parents[2] / "metrics.jsonl"
+    if metrics.exists():
+        rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()]
+        plot_training_curves(rows, out, policy.config.type)
+
+    report["episodes"] = {str(c): [asdict(e) | {"trajectory": None} for e in runs] for c, runs in episodes.items()}
+    (out / "eval.json").write_text(json.dumps(report, indent=2))
+    print(format_table(report))
+    return report
+
+
+def format_table(report: dict) -> str:
+    """The readable summary: one line per code, then the accuracies."""
+    lines = [f"{report['type']} on {report['task']}, seeds {report['seeds'][0]}..{report['seeds'][1]}",
+             f"{'code':>6} {'episodes':>8} {'dist mean':>10} {'dist std':>9} {'return':>8} {'collision':>9} "
+             f"{'off track':>9} {'stalled':>8} {'behaviour 0/1/-1':>17}"]  # fmt: skip
+    for code, s in {**report["per_code"], "all": report["overall"]}.items():
+        counts = s.get("behaviour_counts", {})
+        shown = "/".join(str(counts.get(b, "-")) for b in ("0", "1", "-1")) if counts else "-"
+        lines.append(f"{code:>6} {s['episodes']:>8} {s['dist_mean']:>10.1f} {s['dist_std']:>9.1f} "
+                     f"{s['return_mean']:>8.1f} {s['collision_rate']:>9.2f} {s['off_track_rate']:>9.2f} "
+                     f"{s['stalled_rate']:>8.2f} {shown:>17}")  # fmt: skip
+    for key in ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame"):
+        if key in report:
+            lines.append(f"{key.replace('_', ' ')}: {report[key]:.3f}")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    register_third_party_plugins()
+    evaluate()
+
+
+if __name__ == "__main__":
+    main()
