@@ -12,6 +12,8 @@ Targets: env >= 0.8x the bare simulator in all four settings.
 Vector: env steps/s of `make_vector_env(N)` (our workers, shared memory) and of gymnasium's
 `AsyncVectorEnv` against one env in one process, all at 10 Hz with the camera, fixed action,
 autoreset; measured in alternating rounds, best of each. Target: N envs >= 1.5x one env on 2 cores.
+Parallel speed-up needs idle cores, so the CPU time per env step of each loop (all its processes,
+psutil) is reported too, with the speed-up it implies on 2 idle cores; check the load average.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from collections.abc import Callable
 
 import gymnasium as gym
 import numpy as np
+import psutil
 
 import torcs_lerobot  # noqa: F401  (registers the env)
 from torcs_lerobot.envs import ENV_ID
@@ -94,17 +97,24 @@ def _overhead() -> dict:
     return result
 
 
-def _vector_loops() -> dict[str, tuple[object, Callable[[], float]]]:
-    """name -> (env, measure): measure() steps for about VECTOR_SECONDS and gives env steps/s."""
+def _cpu_seconds() -> float:
+    """CPU time of this process and all its children (the vector envs' workers; idle ones add ~0)."""
+    me = psutil.Process()
+    return sum(sum(process.cpu_times()[:2]) for process in [me, *me.children(recursive=True)])
+
+
+def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]]]:
+    """name -> (env, measure): measure() steps for about VECTOR_SECONDS and gives env steps/s and
+    the CPU seconds (all processes) per env step."""
     kwargs = {"task": "lap", "observe_image": True, "render_mode": None, "control_steps_per_step": 5}
 
-    def stepping(step: Callable[[], object], num_envs: int) -> Callable[[], float]:
-        def measure() -> float:
-            steps, started = 0, time.perf_counter()
+    def stepping(step: Callable[[], object], num_envs: int) -> Callable[[], tuple[float, float]]:
+        def measure() -> tuple[float, float]:
+            steps, cpu, started = 0, _cpu_seconds(), time.perf_counter()
             while (elapsed := time.perf_counter() - started) < VECTOR_SECONDS:
                 step()
                 steps += num_envs
-            return steps / elapsed
+            return steps / elapsed, (_cpu_seconds() - cpu) / steps
 
         return measure
 
@@ -116,8 +126,10 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], float]]]:
         if terminated or truncated:
             single.reset()
 
-    loops: dict[str, tuple[object, Callable[[], float]]] = {"one_env": (single, stepping(single_step, 1))}
-    for num_envs in (2, 4):
+    loops: dict[str, tuple[object, Callable[[], tuple[float, float]]]] = {
+        "one_env": (single, stepping(single_step, 1))
+    }
+    for num_envs in (2, 4, 8):
         ours = make_vector_env(num_envs, num_workers=min(2, num_envs), **kwargs)
         ours.reset(seed=0)
         actions = np.tile(ACTION, (num_envs, 1))
@@ -132,12 +144,13 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], float]]]:
 def _vector() -> dict:
     loops = _vector_loops()
     try:
-        best = dict.fromkeys(loops, 0.0)
+        best, cpu = dict.fromkeys(loops, 0.0), dict.fromkeys(loops, float("inf"))
         for _, measure in loops.values():
             measure()  # warm-up
         for _ in range(VECTOR_ROUNDS):
             for name, (_, measure) in loops.items():
-                best[name] = max(best[name], measure())
+                rate, cpu_per_step = measure()
+                best[name], cpu[name] = max(best[name], rate), min(cpu[name], cpu_per_step)
     finally:
         for env, _ in loops.values():
             env.close()
@@ -145,6 +158,11 @@ def _vector() -> dict:
     return {
         "env_steps_per_s": {name: round(rate, 1) for name, rate in best.items()},
         "vs_one_env": {name: round(rate / one, 3) for name, rate in best.items() if name != "one_env"},
+        "cpu_ms_per_env_step_all_processes": {name: round(1000 * seconds, 3) for name, seconds in cpu.items()},
+        # What 2 idle cores would give: 2 processes busy at once, each env step costing its CPU time.
+        "estimate_vs_one_env_on_2_idle_cores": {
+            name: round(2 * cpu["one_env"] / seconds, 3) for name, seconds in cpu.items() if name != "one_env"
+        },
     }
 
 
