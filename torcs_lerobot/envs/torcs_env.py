@@ -153,7 +153,7 @@ class TorcsEnv(gym.Env):
         steer = -1.0 if steer < -1.0 else 1.0 if steer > 1.0 else steer
         accel = 0.0 if accel < 0.0 else 1.0 if accel > 1.0 else accel
         brake = 0.0 if brake < 0.0 else 1.0 if brake > 1.0 else brake
-        control = CarControl(steer=steer, accel=accel, brake=brake)
+        control = CarControl(steer, accel, brake)  # positional: the fields' order, a little cheaper per step
         start_raced = self._dist_raced
         view = self.backend.step(control)
         events = view.events
