@@ -2,7 +2,9 @@
 
 It builds torcs_lerobot's gymnasium env at the datasets' rate (10 fps = 5 control steps of 20 ms),
 maps its `pixels` / `agent_pos` / `sensors` to the dataset keys, and LeRobot reads success from
-`info["is_success"]` and video frames from `render()`.
+`info["is_success"]` and video frames from `render()`. LeRobot asks every env for `task_description`
+(an async worker that lacks it shuts down), so the env is built through `make_torcs_env`, which adds
+the family's text (never the side; our preprocessors drop it anyway).
 """
 
 from __future__ import annotations
@@ -12,11 +14,29 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from torcs_lerobot.envs import ENV_ID
-from torcs_lerobot.envs.torcs_env import ACTION_NAMES, AUX_NAMES, CONTROL_HZ
+from torcs_lerobot.envs.torcs_env import ACTION_NAMES, AUX_NAMES, CONTROL_HZ, TorcsEnv
 from torcs_lerobot.sim import SCR_VECTOR_NAMES
+from torcs_lerobot.tasks import family_text
 
 from lerobot_policy_torcs.common.config import ACTION_KEY, IMAGE_KEY, SENSORS_KEY, STATE_KEY
+
+GYM_ID = "lerobot_policy_torcs/Torcs-v0"
+
+
+class TaskDescription(gym.Wrapper):
+    """`task_description`: what LeRobot may tell a policy about the task, the family's text."""
+
+    def __init__(self, env: TorcsEnv) -> None:
+        super().__init__(env)
+        self.task_description = family_text(env.task)
+
+
+def make_torcs_env(**kwargs) -> gym.Env:
+    return TaskDescription(TorcsEnv(**kwargs))
+
+
+if GYM_ID not in gym.registry:
+    gym.register(id=GYM_ID, entry_point="lerobot_policy_torcs.env:make_torcs_env")
 
 
 @EnvConfig.register_subclass("torcs")
@@ -54,11 +74,11 @@ class TorcsEnvConfig(EnvConfig):
 
     @property
     def package_name(self) -> str:
-        return "torcs_lerobot"  # importing it registers ENV_ID
+        return "lerobot_policy_torcs"  # importing it registers GYM_ID
 
     @property
     def gym_id(self) -> str:
-        return ENV_ID
+        return GYM_ID
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
         """LeRobot's vector envs, with an integer `render_fps` (PyAV's video writer rejects a float)."""
