@@ -15,6 +15,7 @@ class EmbeddedBackend:
 
     def __init__(self) -> None:
         self.simulator: Simulator | None = None
+        self._last: LazyView | None = None  # the newest view, whose sensors are read live
 
     @property
     def track(self) -> TrackGeometry:
@@ -23,6 +24,7 @@ class EmbeddedBackend:
         return self.simulator.track
 
     def reset(self, scenario: Scenario, seed: int | None) -> DrivingView:
+        self._freeze_last_view()
         track = load_track(scenario.track)
         if self.simulator is None or self.simulator.track is not track:
             self.simulator = Simulator(track)
@@ -32,13 +34,25 @@ class EmbeddedBackend:
     def step(self, control: CarControl) -> DrivingView:
         if self.simulator is None:
             raise RuntimeError("call reset(scenario) before step()")
+        self._freeze_last_view()
         return self._view(self.simulator.step(control))
 
     def close(self) -> None:
+        self._freeze_last_view()
         self.simulator = None
 
     def _view(self, events: StepEvents) -> DrivingView:
-        """The sensors are cast only if read (`Simulator.sensors_later`): see `LazyView`."""
+        """The newest view reads its sensors live from the simulator, computed only if read (`LazyView`)."""
         sim = self.simulator
-        later = sim.sensors_later()
-        return LazyView(sim.track, lambda: later().astype(np.float32), sim.car_poses(), sim.car_dims, sim.time, events)
+        self._last = LazyView(sim.track, lambda: sim.sensor_values().astype(np.float32), sim.car_poses(),
+                              sim.car_dims, sim.time, events)
+        return self._last
+
+    def _freeze_last_view(self) -> None:
+        """Before the simulator moves on: a view nobody has read yet gets a snapshot of its step
+        (`Simulator.sensors_later`), so it still gives that step's sensors if read later. A 10 Hz
+        env step casts the rangefinders once instead of five times, a 50 Hz one copies nothing."""
+        view, self._last = self._last, None
+        if view is not None and view.pending("sensors"):
+            later = self.simulator.sensors_later()
+            view.sensors = lambda: later().astype(np.float32)

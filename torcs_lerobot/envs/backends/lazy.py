@@ -37,3 +37,7 @@ class LazyView(DrivingView):
 
     sensors = _Lazy()
     poses = _Lazy()
+
+    def pending(self, name: str) -> bool:
+        """Whether field `name` is still a function nobody has read."""
+        return callable(self.__dict__["_" + name])
