@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 from _hub_fixtures import REPO_ROOT, run_python, write_tiny_dataset
 
-# A kill inside a save, at a chosen point: inside LeRobot's finalize (the parquet footers), or after
-# the n-th rename of the publish (data, video, tasks, episode metadata, stats, sidecar, info.json).
+# A kill inside a save, at a chosen point: inside LeRobot's finalize (the parquet footers), or after the
+# n-th rename: 1 prepares the episode (its video), 2-7 publish it (data, video, episode metadata,
+# stats, sidecar, info.json).
 KILL_INSIDE_A_SAVE = """
 import os, pathlib, sys
 sys.path.insert(0, {tests!r})
@@ -63,7 +64,7 @@ def _truncate(path) -> None:
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
 
 
-@pytest.mark.parametrize("point", ["finalize", 1, 4, 6])
+@pytest.mark.parametrize("point", ["finalize", 1, 3, 6])
 def test_a_kill_inside_a_save_leaves_a_loadable_dataset(tmp_path, point):
     from torcs_recording.store import read_episode_sidecar, repair
 
@@ -73,7 +74,7 @@ def test_a_kill_inside_a_save_leaves_a_loadable_dataset(tmp_path, point):
     assert _load(root).num_episodes in (1, 2)  # stock LeRobot, before any repair
 
     fixes = repair(root)
-    saved = point != "finalize"  # the episode was complete once LeRobot had finalized it
+    saved = point not in ("finalize", 1)  # complete once prepared for publishing
     assert any(("published" if saved else "removed .staging/") in fix for fix in fixes), fixes
     dataset = _load(root)
     assert (dataset.num_episodes, len(dataset)) == ((2, 12) if saved else (1, 6))

@@ -72,23 +72,19 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         check_repo_id(args.repo_id)
     except HubError as error:
         raise RecordError(str(error).replace("bad repo id", "bad --repo-id")) from None
-    if args.root is None:
-        from lerobot.utils.constants import HF_LEROBOT_HOME
 
-        args.root = HF_LEROBOT_HOME / args.repo_id
-    args.root = args.root.expanduser().resolve()
-    check_root(args.root, args.resume)
-
-    from torcs_lerobot.driving import control_steps_per_frame
-    from torcs_lerobot.envs.backends import BACKENDS
-    from torcs_lerobot.experts import EXPERT_KINDS
-    from torcs_lerobot.tasks import TASKS, task_spec
-    from torcs_recording.schema import parse_image_size
-    from torcs_recording.store import has_dataset, read_recording_info
+    from torcs_lerobot.tasks import TASKS, task_spec  # each check imports only what it needs, the task list first
 
     if args.task not in TASKS:
         raise RecordError(f"unknown --task {args.task!r}: choose one of {', '.join(TASKS)}")
     args.spec = task_spec(args.task)
+
+    from torcs_lerobot.driving import control_steps_per_frame
+    from torcs_lerobot.envs.backends import BACKENDS
+    from torcs_lerobot.experts import EXPERT_KINDS
+    from torcs_recording.schema import parse_image_size
+    from torcs_recording.store import has_dataset, read_recording_info
+
     choice_lists = {"backend": BACKENDS, "expert": EXPERT_KINDS}
     if args.camera is not None:
         from torcs_lerobot.envs.torcs_env import CAMERAS
@@ -103,6 +99,12 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
             args.image_size = parse_image_size(args.image_size)
         except ValueError as error:
             raise RecordError(str(error)) from None
+    if args.root is None:
+        from lerobot.utils.constants import HF_LEROBOT_HOME
+
+        args.root = HF_LEROBOT_HOME / args.repo_id
+    args.root = args.root.expanduser().resolve()
+    check_root(args.root, args.resume)
     recorded = read_recording_info(args.root) if args.resume and has_dataset(args.root) else {}
     defaults = {**DEFAULTS, "image_size": parse_image_size(DEFAULTS["image_size"]), "frames": args.spec.frames,
                 "fps": args.spec.fps}

@@ -1,12 +1,14 @@
 """A LeRobot dataset that stock `LeRobotDataset` loads at every instant, whatever kills the recorder.
 
 LeRobot writes parquet footers and episode metadata only in `finalize()`, in place: a writer killed
-inside a save leaves files that do not load. `EpisodeStore` therefore writes each episode into a
-staging copy of the dataset (`.staging/` in the root: a copy of meta/ that LeRobot is resumed on),
-finalizes it there, marks it complete, and only then publishes it: each new file is renamed into the
-root (an atomic step), `meta/info.json` last. Each episode is its own data, video and
-episode-metadata file. A kill before the mark loses that episode only (it was never saved); a kill
-after it is finished by `repair()`, which `--resume` runs first.
+inside a save leaves files that do not load. `EpisodeStore` therefore never lets LeRobot write into
+the dataset. Each episode is recorded by LeRobot as a one-episode dataset of its own in
+`.staging/episode/`, finalized there, then prepared for the root in `.staging/publish/` (indices
+shifted to follow the dataset's episodes, its task ids mapped to the dataset's, the new
+meta/episodes row, stats, sidecar and info.json written beside), marked complete, and only then
+published: each file is renamed into the root (an atomic step), `meta/info.json` last. Each episode
+is its own data, video and episode-metadata file. A kill before the mark loses that episode only (it
+was never saved); a kill after it is finished by `repair()`, which `--resume` runs first.
 
 `repair()` also mends damage from outside (a truncated or lost file) and never deletes a frame it
 can read: episode metadata is rebuilt from the data and video files where it is missing or
@@ -29,11 +31,13 @@ from typing import Any
 EPISODES_SIDECAR = "meta/torcs_episodes.jsonl"
 RECORDING_INFO = "meta/torcs_recording.json"
 STAGING = ".staging"  # the episode being written; published into the root once complete
-COMPLETE = "COMPLETE"  # in STAGING: that episode is saved and finalized, so publish it
+EPISODE = "episode"  # in STAGING: LeRobot's one-episode dataset of the episode being recorded
+PUBLISH = "publish"  # in STAGING: that episode's files as they go into the root, ready to rename
+COMPLETE = "COMPLETE"  # in STAGING: PUBLISH is complete, so publish it
 DAMAGED = "damaged"  # what repair() could not read, moved aside under its relative path
-# meta/ files a save rewrites, staged as copies (meta/episodes files are only ever added: the last one is linked).
-REWRITTEN_META = ("meta/info.json", "meta/stats.json", "meta/tasks.parquet", EPISODES_SIDECAR)
-_FILE_NAME = re.compile(r"chunk-(\d+)/file-(\d+)\.\w+$")
+# LeRobot's own per-frame columns: not features a dataset is created with.
+LEROBOT_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
+_FILE_NAME = re.compile(r"chunk-(\d+)/file-(\d+)\.(parquet|mp4)$")
 
 
 def has_dataset(root: str | Path) -> bool:
@@ -97,30 +101,31 @@ def open_store(root: str | Path, repo_id: str, recording: dict[str, Any]) -> Epi
 class EpisodeStore:
     """Appends episodes to a LeRobot dataset; each `save_episode` is published whole when it returns."""
 
-    def __init__(self, root: str | Path, repo_id: str, dataset=None, repairs: list[str] | None = None) -> None:
+    def __init__(self, root: str | Path, repo_id: str, fps: int, features: dict,
+                 repairs: list[str] | None = None) -> None:
         self.root = Path(root)
         self.repo_id = repo_id
+        self.fps = fps
+        self.features = {key: feature for key, feature in features.items() if key not in LEROBOT_COLUMNS}
         self.repairs = repairs or []  # what opening had to mend, for the user to read
-        self._dataset = dataset  # open for writing in STAGING, or None between episodes
+        self._dataset = None  # LeRobot's dataset of the episode in progress, in STAGING
 
     @classmethod
     def create(cls, root: str | Path, repo_id: str, fps: int, features: dict, recording: dict) -> EpisodeStore:
         """A new dataset at `root` (which holds no episode yet)."""
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-        from torcs_recording.schema import video_encoder
-
         root = Path(root)
         shutil.rmtree(root / STAGING, ignore_errors=True)
         write_recording_info(root, recording)
-        dataset = LeRobotDataset.create(repo_id, fps, features, root=root / STAGING, rgb_encoder=video_encoder(),
-                                        streaming_encoding=True)
-        return cls(root, repo_id, dataset)
+        return cls(root, repo_id, fps, features)
 
     @classmethod
     def open(cls, root: str | Path, repo_id: str) -> EpisodeStore:
         """An existing dataset, repaired first, to append to."""
-        return cls(root, repo_id, repairs=repair(root))
+        from lerobot.datasets.io_utils import load_info
+
+        repairs = repair(root)
+        info = load_info(Path(root))
+        return cls(root, repo_id, info.fps, info.features, repairs)
 
     @property
     def num_episodes(self) -> int:
@@ -128,26 +133,30 @@ class EpisodeStore:
 
     def add_frame(self, frame: dict) -> None:
         if self._dataset is None:
-            self._dataset = self._stage()
+            from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+            from torcs_recording.schema import video_encoder
+
+            shutil.rmtree(self.root / STAGING, ignore_errors=True)
+            self._dataset = LeRobotDataset.create(self.repo_id, self.fps, self.features,
+                                                  root=self.root / STAGING / EPISODE, rgb_encoder=video_encoder(),
+                                                  streaming_encoding=True)
         self._dataset.add_frame(frame)
 
     def save_episode(self, metadata: dict[str, Any]) -> int:
         """Write the buffered frames as a new episode with its metadata and publish it; returns its index."""
         if self._dataset is None or not self._dataset.has_pending_frames():
             raise RuntimeError("save_episode() needs at least one add_frame() first")
-        staging = self.root / STAGING
-        index = self._dataset.meta.total_episodes
-        with (staging / EPISODES_SIDECAR).open("a") as sidecar:
-            sidecar.write(json.dumps({"episode_index": index, **metadata}) + "\n")
         self._dataset.save_episode()
         self._dataset.finalize()
         self._dataset = None
-        (staging / COMPLETE).touch()
+        index = _prepare(self.root, metadata)
+        (self.root / STAGING / COMPLETE).touch()
         publish(self.root)
         return index
 
     def discard_episode(self) -> None:
-        """Drop the frames buffered since the last save."""
+        """Drop the frames buffered since the last save (the staging dataset stays for the next try)."""
         if self._dataset is not None:
             self._dataset.clear_episode_buffer()
 
@@ -159,28 +168,79 @@ class EpisodeStore:
             self._dataset = None
         shutil.rmtree(self.root / STAGING, ignore_errors=True)
 
-    def _stage(self):
-        """LeRobot resumed on a staging copy of meta/ (data and videos are only added, never read)."""
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-        from torcs_recording.schema import video_encoder
+def _next_file(folder: Path, chunks_size: int) -> tuple[int, int]:
+    """The (chunk, file) index after the last file under `folder` (0, 0 for none)."""
+    from lerobot.datasets.utils import update_chunk_file_indices
 
-        staging = self.root / STAGING
-        shutil.rmtree(staging, ignore_errors=True)
-        for relative in REWRITTEN_META:
-            if (self.root / relative).exists():
-                (staging / relative).parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(self.root / relative, staging / relative)
-        # LeRobot continues from the last episode's row only, and loading rows costs more the more
-        # there are: the staging copy links just the file that holds the last episode.
-        last = max((self.root / "meta" / "episodes").glob("*/*.parquet"), key=_indices)
-        target = staging / last.relative_to(self.root)
+    files = [at for path in folder.glob("chunk-*/file-*") if (at := _indices(path))]
+    return update_chunk_file_indices(*max(files), chunks_size) if files else (0, 0)
+
+
+def _prepare(root: Path, metadata: dict[str, Any]) -> int:
+    """Turn the finalized one-episode dataset in STAGING/EPISODE into the files that extend `root`,
+    in STAGING/PUBLISH; returns the episode's index in `root`."""
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from lerobot.datasets.compute_stats import aggregate_stats
+    from lerobot.datasets.io_utils import load_info, load_stats, load_tasks
+    from lerobot.datasets.utils import serialize_dict
+
+    episode, out = root / STAGING / EPISODE, root / STAGING / PUBLISH
+    recorded = load_info(episode)
+    row_table = pq.read_table(next((episode / "meta" / "episodes").glob("*/*.parquet")))
+    row = row_table.to_pylist()[0]
+    frames = pq.read_table(episode / recorded.data_path.format(chunk_index=0, file_index=0))
+    recorded_tasks = load_tasks(episode)
+    if has_dataset(root):
+        info, tasks, stats = load_info(root), load_tasks(root), load_stats(root)
+        index, start = info.total_episodes, info.total_frames
+        new_tasks = [task for task in recorded_tasks.index if task not in tasks.index]
+        tasks = pd.concat([tasks, pd.DataFrame({"task_index": range(len(tasks), len(tasks) + len(new_tasks))},
+                                               index=pd.Index(new_tasks, name="task"))])
+    else:  # the first episode: the dataset is the one LeRobot created
+        info, tasks, stats, new_tasks = recorded, recorded_tasks, None, list(recorded_tasks.index)
+        index, start = 0, 0
+    video_keys = [key for key, feature in info.features.items() if feature["dtype"] == "video"]
+    if new_tasks:
+        (out / "meta").mkdir(parents=True, exist_ok=True)
+        tasks.to_parquet(out / "meta" / "tasks.parquet")
+    task_ids = {int(i): int(tasks.loc[task, "task_index"]) for task, i in recorded_tasks["task_index"].items()}
+    task_names = {int(i): task for task, i in tasks["task_index"].items()}
+
+    data_at = _next_file(root / "data", info.chunks_size)
+    frames = _reindex(frames, index, start, task_ids)
+    data_path = out / info.data_path.format(chunk_index=data_at[0], file_index=data_at[1])
+    data_path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(frames, data_path)
+    video_columns = {}
+    for key in video_keys:
+        at = _next_file(root / "videos" / key, info.chunks_size)
+        target = out / info.video_path.format(video_key=key, chunk_index=at[0], file_index=at[1])
         target.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            os.link(last, target)
-        except OSError:  # a file system without hard links
-            shutil.copy2(last, target)
-        return LeRobotDataset.resume(self.repo_id, root=staging, rgb_encoder=video_encoder(), streaming_encoding=True)
+        os.replace(episode / recorded.video_path.format(video_key=key, chunk_index=0, file_index=0), target)
+        video_columns |= {f"videos/{key}/chunk_index": at[0], f"videos/{key}/file_index": at[1],
+                          f"videos/{key}/from_timestamp": row[f"videos/{key}/from_timestamp"],
+                          f"videos/{key}/to_timestamp": row[f"videos/{key}/to_timestamp"]}
+    new_row = _episode_row(info, frames, index, start, data_at, video_columns,
+                           {key: _row_stats(row, key) for key in video_keys}, task_names)
+    new_row["meta/episodes/chunk_index"], new_row["meta/episodes/file_index"] = meta_at = _next_file(
+        root / "meta" / "episodes", info.chunks_size)
+    meta_path = out / "meta" / "episodes" / f"chunk-{meta_at[0]:03d}" / f"file-{meta_at[1]:03d}.parquet"
+    meta_path.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.Table.from_pylist([new_row], schema=row_table.schema), meta_path)
+
+    episode_stats = unflatten_stats(new_row)
+    stats = aggregate_stats([stats, episode_stats]) if stats is not None else episode_stats
+    (out / "meta" / "stats.json").write_text(json.dumps(serialize_dict(stats), indent=4))
+    sidecar = root / EPISODES_SIDECAR
+    (out / EPISODES_SIDECAR).write_text((sidecar.read_text() if sidecar.exists() else "") +
+                                        json.dumps({"episode_index": index, **metadata}) + "\n")
+    info.total_episodes, info.total_frames, info.total_tasks = index + 1, start + len(frames), len(tasks)
+    info.splits = {"train": f"0:{index + 1}"}
+    (out / "meta" / "info.json").write_text(json.dumps(info.to_dict(), indent=4))
+    return index
 
 
 def publish(root: str | Path) -> None:
@@ -189,19 +249,16 @@ def publish(root: str | Path) -> None:
     loader reads the episodes info.json counts, so the root loads at every step; a kill in between
     is finished by running this again (repair() does)."""
     root = Path(root)
-    staging = root / STAGING
+    staging, out = root / STAGING, root / STAGING / PUBLISH
 
     def order(relative: str) -> tuple:
         meta_order = ("meta/tasks.parquet", "meta/episodes/", "meta/stats.json", EPISODES_SIDECAR, "meta/info.json")
         return (next((i for i, prefix in enumerate(meta_order) if relative.startswith(prefix)), -1), relative)
 
-    files = [path.relative_to(staging).as_posix() for path in staging.rglob("*") if path.is_file()]
-    for relative in sorted((f for f in files if f.split("/")[0] in ("data", "videos", "meta")), key=order):
-        target = root / relative
-        if relative.startswith("meta/episodes/") and target.exists():
-            continue  # a link to an episode file the root already has
-        target.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(staging / relative, target)
+    files = [path.relative_to(out).as_posix() for path in out.rglob("*") if path.is_file()] if out.exists() else []
+    for relative in sorted(files, key=order):
+        (root / relative).parent.mkdir(parents=True, exist_ok=True)
+        os.replace(out / relative, root / relative)
     shutil.rmtree(staging)
 
 
@@ -233,9 +290,10 @@ def _move_aside(root: Path, path: Path, why: str) -> str:
     return f"moved {relative} to {target.relative_to(root)}: {why}"
 
 
-def _indices(path: Path) -> tuple[int, int]:
-    chunk, file = _FILE_NAME.search(path.as_posix()).groups()
-    return int(chunk), int(file)
+def _indices(path: Path) -> tuple[int, int] | None:
+    """(chunk, file) of a LeRobot file path, None for other files (e.g. a temporary one)."""
+    match = _FILE_NAME.search(path.as_posix())
+    return (int(match.group(1)), int(match.group(2))) if match else None
 
 
 def _video_seconds(path: Path) -> float | None:
@@ -316,9 +374,12 @@ def _reconcile(root: Path) -> list[str]:
     for new, (old, path, frames, row) in enumerate(episodes):
         renumbered = old != new or frames.column("index")[0].as_py() != start
         if renumbered:
-            frames = _renumber(path, frames, new, start)
+            frames = _reindex(frames, new, start)
+            temporary = path.with_name(path.name + ".tmp")
+            pq.write_table(frames, temporary)
+            os.replace(temporary, path)
         if row is None or renumbered:
-            row = _episode_row(root, info, video_keys, path, frames, new, start, row)
+            row = _rebuilt_row(root, info, video_keys, path, frames, new, start, row)
             fixes.append(f"rebuilt the metadata of episode {new} from {path.relative_to(root)}" +
                          (f" (was episode {old})" if old != new else ""))
             changed = True
@@ -331,53 +392,68 @@ def _reconcile(root: Path) -> list[str]:
     return fixes
 
 
-def _renumber(path: Path, frames, episode_index: int, start: int):
-    """Rewrite a one-episode data file under a new episode index / first frame index (atomically)."""
+def _reindex(frames, episode_index: int, start: int, task_ids: dict[int, int] | None = None):
+    """A one-episode frames table under a new episode index and first frame index (task ids mapped)."""
     import numpy as np
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     n = len(frames)
-    for name, values in (("episode_index", np.full(n, episode_index)), ("index", np.arange(start, start + n))):
-        position = frames.schema.get_field_index(name)
+    columns = {"episode_index": np.full(n, episode_index), "index": np.arange(start, start + n)}
+    if task_ids:
+        columns["task_index"] = [task_ids[task] for task in frames.column("task_index").to_pylist()]
+    for name, values in columns.items():
         field = frames.schema.field(name)
-        frames = frames.set_column(position, field, pa.array(values, field.type))
-    temporary = path.with_name(path.name + ".tmp")
-    pq.write_table(frames, temporary)
-    os.replace(temporary, path)
+        frames = frames.set_column(frames.schema.get_field_index(name), field, pa.array(values, field.type))
     return frames
 
 
-def _episode_row(root: Path, info, video_keys: list[str], path: Path, frames, episode_index: int, start: int,
+def _rebuilt_row(root: Path, info, video_keys: list[str], path: Path, frames, episode_index: int, start: int,
                  previous: dict | None) -> dict:
-    """meta/episodes row of one episode from its data file (and its video's, for a lost row)."""
+    """The meta/episodes row of an episode found in `path`: its video columns and stats from the
+    `previous` row, or for a lost row from the video file beside (same chunk and file index)."""
+    from lerobot.datasets.io_utils import load_tasks
+
+    tasks = load_tasks(root)
+    if previous is not None:
+        columns = {name: value for name, value in previous.items() if name.startswith("videos/")}
+        video_stats = {key: _row_stats(previous, key) for key in video_keys}
+    else:
+        (chunk, file), columns, video_stats = _indices(path), {}, {}
+        for key in video_keys:
+            columns |= {f"videos/{key}/chunk_index": chunk, f"videos/{key}/file_index": file,
+                        f"videos/{key}/from_timestamp": 0.0, f"videos/{key}/to_timestamp": len(frames) / info.fps}
+            video_stats[key] = _video_stats(root / info.video_path.format(video_key=key, chunk_index=chunk,
+                                                                          file_index=file))
+    return _episode_row(info, frames, episode_index, start, _indices(path), columns, video_stats,
+                        {int(index): task for task, index in tasks["task_index"].items()})
+
+
+def _episode_row(info, frames, episode_index: int, start: int, data_at: tuple[int, int], video_columns: dict,
+                 video_stats: dict, task_names: dict[int, str]) -> dict:
+    """A meta/episodes row as LeRobot writes it: indices, data and video locations, per-episode stats
+    (computed from the frames; the video's given)."""
     import numpy as np
     from lerobot.datasets.compute_stats import compute_episode_stats
-    from lerobot.datasets.io_utils import load_tasks
     from lerobot.utils.utils import flatten_dict
 
-    chunk, file = _indices(path)
-    n = len(frames)
-    tasks = load_tasks(root)
-    names = {int(index): task for task, index in zip(tasks.index, tasks["task_index"], strict=True)}
     numeric = {key: feature for key, feature in info.features.items()
                if feature["dtype"] not in ("video", "image", "string") and key in frames.column_names}
     stats = compute_episode_stats({key: np.asarray(frames.column(key).to_pylist()) for key in numeric}, numeric)
     row = {"episode_index": episode_index,
-           "tasks": [names[index] for index in sorted(set(frames.column("task_index").to_pylist()))],
-           "length": n, "data/chunk_index": chunk, "data/file_index": file,
-           "dataset_from_index": start, "dataset_to_index": start + n}  # fmt: skip
-    for key in video_keys:
-        if previous is not None:
-            row.update({name: value for name, value in previous.items() if name.startswith(f"videos/{key}/")})
-            stats[key] = _row_stats(previous, key)
-        else:
-            video = root / info.video_path.format(video_key=key, chunk_index=chunk, file_index=file)
-            row.update({f"videos/{key}/chunk_index": chunk, f"videos/{key}/file_index": file,
-                        f"videos/{key}/from_timestamp": 0.0, f"videos/{key}/to_timestamp": n / info.fps})
-            stats[key] = _video_stats(video)
-    row.update(flatten_dict({"stats": stats}))
+           "tasks": [task_names[index] for index in sorted(set(frames.column("task_index").to_pylist()))],
+           "length": len(frames), "data/chunk_index": data_at[0], "data/file_index": data_at[1],
+           "dataset_from_index": start, "dataset_to_index": start + len(frames), **video_columns,
+           **flatten_dict({"stats": stats | video_stats})}  # fmt: skip
     return {key: value.tolist() if isinstance(value, np.ndarray) else value for key, value in row.items()}
+
+
+def unflatten_stats(row: dict) -> dict:
+    """The per-episode stats of a meta/episodes row, as numpy arrays by feature."""
+    import numpy as np
+    from lerobot.utils.utils import unflatten_dict
+
+    stats = unflatten_dict({key: value for key, value in row.items() if key.startswith("stats/")})["stats"]
+    return {key: {name: np.asarray(value) for name, value in feature.items()} for key, feature in stats.items()}
 
 
 def _row_stats(row: dict, key: str) -> dict:
@@ -420,7 +496,6 @@ def _write_totals(root: Path, info, rows: list[dict], changed: bool) -> list[str
     """info.json's counts and stats.json, from the episode rows."""
     from lerobot.datasets.compute_stats import aggregate_stats
     from lerobot.datasets.utils import serialize_dict
-    from lerobot.utils.utils import unflatten_dict
 
     frames = sum(row["length"] for row in rows)
     counted = (info.total_episodes, info.total_frames) == (len(rows), frames)
@@ -429,12 +504,8 @@ def _write_totals(root: Path, info, rows: list[dict], changed: bool) -> list[str
     fixes = [] if counted else [f"meta/info.json: {info.total_episodes} -> {len(rows)} episodes ({frames} frames)"]
     info.total_episodes, info.total_frames = len(rows), frames
     info.splits = {"train": f"0:{len(rows)}"}
-    per_episode = [unflatten_dict({k: v for k, v in row.items() if k.startswith("stats/")})["stats"] for row in rows]
-    if per_episode:
-        import numpy as np
-
-        stats = aggregate_stats([{key: {name: np.asarray(value) for name, value in feature.items()}
-                                  for key, feature in episode.items()} for episode in per_episode])
+    if rows:
+        stats = aggregate_stats([unflatten_stats(row) for row in rows])
         _write_atomically(root / "meta" / "stats.json", json.dumps(serialize_dict(stats), indent=4))
     else:
         (root / "meta" / "stats.json").unlink(missing_ok=True)
