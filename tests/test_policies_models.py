@@ -193,7 +193,7 @@ def test_infogail_posterior_learns_the_codes_and_the_latent_is_fixed_for_eval(da
         loss = policy.posterior_loss(batch, batch[ACTION_KEY], codes)
         loss.backward()
         optimizer.step()
-    assert float(loss) < 0.5 * first
+    assert loss.item() < 0.5 * first
     policy.reset(batch_size=3)
     assert torch.equal(policy.current_latent, torch.tensor([[0.0, 1.0]] * 3))
 
