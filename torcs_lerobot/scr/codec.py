@@ -128,12 +128,12 @@ def _simple_fields(text: str) -> dict[str, list[float]] | None:
     fields: dict[str, list[float]] = {}
     try:
         for part in parts:
-            name, *tokens = part.split()
+            name, _, numbers = part.partition(" ")  # a name ending in other whitespace fails the next check
             if not (name.isascii() and name.isidentifier()):  # for ASCII exactly _NAME
                 return None
             if name not in fields:
-                fields[name] = list(map(float, tokens))
-    except ValueError:  # an empty group, or a token that is not a number
+                fields[name] = list(map(float, numbers.split()))
+    except ValueError:  # a token that is not a number
         return None
     return fields
 
