@@ -37,6 +37,7 @@ COMPLETE = "COMPLETE"  # in STAGING: PUBLISH is complete, so publish it
 DAMAGED = "damaged"  # what repair() could not read, moved aside under its relative path
 # LeRobot's own per-frame columns: not features a dataset is created with.
 LEROBOT_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
+RENUMBERED = ("episode_index", "index", "task_index")  # what moving an episode changes (and its stats)
 _FILE_NAME = re.compile(r"chunk-(\d+)/file-(\d+)\.(parquet|mp4)$")
 
 
@@ -223,8 +224,7 @@ def _prepare(root: Path, metadata: dict[str, Any]) -> int:
         video_columns |= {f"videos/{key}/chunk_index": at[0], f"videos/{key}/file_index": at[1],
                           f"videos/{key}/from_timestamp": row[f"videos/{key}/from_timestamp"],
                           f"videos/{key}/to_timestamp": row[f"videos/{key}/to_timestamp"]}
-    new_row = _episode_row(info, frames, index, start, data_at, video_columns,
-                           {key: _row_stats(row, key) for key in video_keys}, task_names)
+    new_row = _episode_row(info, frames, index, start, data_at, video_columns, _kept_stats(row), task_names)
     new_row["meta/episodes/chunk_index"], new_row["meta/episodes/file_index"] = meta_at = _next_file(
         root / "meta" / "episodes", info.chunks_size)
     meta_path = out / "meta" / "episodes" / f"chunk-{meta_at[0]:03d}" / f"file-{meta_at[1]:03d}.parquet"
@@ -416,34 +416,34 @@ def _rebuilt_row(root: Path, info, video_keys: list[str], path: Path, frames, ep
     tasks = load_tasks(root)
     if previous is not None:
         columns = {name: value for name, value in previous.items() if name.startswith("videos/")}
-        video_stats = {key: _row_stats(previous, key) for key in video_keys}
+        known_stats = _kept_stats(previous)
     else:
-        (chunk, file), columns, video_stats = _indices(path), {}, {}
+        (chunk, file), columns, known_stats = _indices(path), {}, {}
         for key in video_keys:
             columns |= {f"videos/{key}/chunk_index": chunk, f"videos/{key}/file_index": file,
                         f"videos/{key}/from_timestamp": 0.0, f"videos/{key}/to_timestamp": len(frames) / info.fps}
-            video_stats[key] = _video_stats(root / info.video_path.format(video_key=key, chunk_index=chunk,
+            known_stats[key] = _video_stats(root / info.video_path.format(video_key=key, chunk_index=chunk,
                                                                           file_index=file))
-    return _episode_row(info, frames, episode_index, start, _indices(path), columns, video_stats,
+    return _episode_row(info, frames, episode_index, start, _indices(path), columns, known_stats,
                         {int(index): task for task, index in tasks["task_index"].items()})
 
 
 def _episode_row(info, frames, episode_index: int, start: int, data_at: tuple[int, int], video_columns: dict,
-                 video_stats: dict, task_names: dict[int, str]) -> dict:
+                 known_stats: dict, task_names: dict[int, str]) -> dict:
     """A meta/episodes row as LeRobot writes it: indices, data and video locations, per-episode stats
-    (computed from the frames; the video's given)."""
+    (those not `known_stats` computed from the frames)."""
     import numpy as np
     from lerobot.datasets.compute_stats import compute_episode_stats
     from lerobot.utils.utils import flatten_dict
 
-    numeric = {key: feature for key, feature in info.features.items()
-               if feature["dtype"] not in ("video", "image", "string") and key in frames.column_names}
+    numeric = {key: feature for key, feature in info.features.items() if key not in known_stats
+               and feature["dtype"] not in ("video", "image", "string") and key in frames.column_names}
     stats = compute_episode_stats({key: np.asarray(frames.column(key).to_pylist()) for key in numeric}, numeric)
     row = {"episode_index": episode_index,
            "tasks": [task_names[index] for index in sorted(set(frames.column("task_index").to_pylist()))],
            "length": len(frames), "data/chunk_index": data_at[0], "data/file_index": data_at[1],
            "dataset_from_index": start, "dataset_to_index": start + len(frames), **video_columns,
-           **flatten_dict({"stats": stats | video_stats})}  # fmt: skip
+           **flatten_dict({"stats": stats | known_stats})}  # fmt: skip
     return {key: value.tolist() if isinstance(value, np.ndarray) else value for key, value in row.items()}
 
 
@@ -456,11 +456,9 @@ def unflatten_stats(row: dict) -> dict:
     return {key: {name: np.asarray(value) for name, value in feature.items()} for key, feature in stats.items()}
 
 
-def _row_stats(row: dict, key: str) -> dict:
-    import numpy as np
-
-    prefix = f"stats/{key}/"
-    return {name[len(prefix):]: np.asarray(value) for name, value in row.items() if name.startswith(prefix)}
+def _kept_stats(row: dict) -> dict:
+    """The stats of a row that stay true when its episode is moved (all but those of RENUMBERED)."""
+    return {key: stats for key, stats in unflatten_stats(row).items() if key not in RENUMBERED}
 
 
 def _video_stats(video: Path) -> dict:
