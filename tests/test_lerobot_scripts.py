@@ -84,7 +84,7 @@ def test_torcs_env_config():
     from torcs_lerobot.tasks import family_text
 
     config = EnvConfig.get_choice_class("torcs")(task="pass", fps=10)
-    assert config.gym_kwargs["control_steps_per_step"] == 5 and config.gym_id == "lerobot_policy_torcs/Torcs-v0"
+    assert config.gym_kwargs["control_steps_per_step"] == 5 and config.gym_id == "torcs_lerobot/Torcs-v0"
     assert config.features["pixels"].shape == (110, 200, 3) and config.features_map["agent_pos"] == "observation.state"
     with pytest.raises(ValueError, match="env.fps=7"):
         EnvConfig.get_choice_class("torcs")(fps=7)
@@ -94,6 +94,7 @@ def test_torcs_env_config():
         observation, _ = vec.reset(seed=0)
         assert observation["pixels"].shape == (1, 32, 48, 3) and observation["agent_pos"].shape == (1, 10)
         assert vec.metadata["render_fps"] == 10 and vec.call("_max_episode_steps") == (300,)
+        assert vec.call("episode_steps") == (300,)  # the env itself ends (and judges) the episode
         # What LeRobot may pass to a policy about the task names the family, never the side; an async
         # worker asked for a missing `task_description` would shut down.
         assert vec.call("task") == ("pass",) and vec.call("task_description") == (family_text("pass_left"),)

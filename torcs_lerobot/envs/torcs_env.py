@@ -30,7 +30,7 @@ from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.evaluation import judge_episode
 from torcs_lerobot.render import CameraRenderer
 from torcs_lerobot.sim import SCR_VECTOR_NAMES, CarControl, Scenario
-from torcs_lerobot.tasks import family_of, make_scenario, task_spec
+from torcs_lerobot.tasks import family_of, family_text, make_scenario, task_spec
 from torcs_lerobot.tracks import TrackGeometry, load_track
 
 AUX_NAMES = [
@@ -73,6 +73,9 @@ class TorcsEnv(gym.Env):
         ends the episode where the env cannot see it, so `info["is_success"]` would never be set."""
         self.task = family_of(task)
         self.asked = task  # the side asked for: for the judge only, never shown to a policy
+        # What LeRobot may tell a policy about the task (lerobot-eval asks every env for it): the
+        # family's text, never the side.
+        self.task_description = family_text(task)
         height, width = image_size
         if height < 8 or width < 8:
             raise ValueError(f"image_size {image_size} is too small: give at least (8, 8), e.g. (110, 200)")
@@ -90,7 +93,10 @@ class TorcsEnv(gym.Env):
         self.render_mode = render_mode
         self.camera = camera
         self.episode_steps = episode_steps
-        self.metadata = {**self.metadata, "render_fps": CONTROL_HZ / self.control_steps_per_step}
+        self._max_episode_steps = episode_steps  # the name lerobot-eval reads its rollout length from
+        # An int where it divides (10 at 10 Hz): video writers such as PyAV reject a float rate.
+        fps = CONTROL_HZ / self.control_steps_per_step
+        self.metadata = {**self.metadata, "render_fps": int(fps) if fps.is_integer() else fps}
         self.backend_name = backend
         kwargs = dict(backend_kwargs or {})
         if backend == "scr":

@@ -2,41 +2,24 @@
 
 It builds torcs_lerobot's gymnasium env at the datasets' rate (10 fps = 5 control steps of 20 ms),
 maps its `pixels` / `agent_pos` / `sensors` to the dataset keys, and LeRobot reads success from
-`info["is_success"]` and video frames from `render()`. LeRobot asks every env for `task_description`
-(an async worker that lacks it shuts down), so the env is built through `make_torcs_env`, which adds
-the family's text (never the side; our preprocessors drop it anyway).
+`info["is_success"]` (judged when `episode_length` steps end an episode) and video frames from
+`render()`. The env id is torcs_lerobot's own `torcs_lerobot/Torcs-v0`; it carries the
+`task_description` LeRobot asks every env for (the family's text, never the side).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import gymnasium as gym
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
-from torcs_lerobot.envs.torcs_env import ACTION_NAMES, AUX_NAMES, CONTROL_HZ, TorcsEnv
+from torcs_lerobot.driving import control_steps_per_frame
+from torcs_lerobot.envs.torcs_env import ACTION_NAMES, AUX_NAMES
 from torcs_lerobot.sim import SCR_VECTOR_NAMES
-from torcs_lerobot.tasks import family_text
 
 from lerobot_policy_torcs.common.config import ACTION_KEY, IMAGE_KEY, SENSORS_KEY, STATE_KEY
 
-GYM_ID = "lerobot_policy_torcs/Torcs-v0"
-
-
-class TaskDescription(gym.Wrapper):
-    """`task_description`: what LeRobot may tell a policy about the task, the family's text."""
-
-    def __init__(self, env: TorcsEnv) -> None:
-        super().__init__(env)
-        self.task_description = family_text(env.task)
-
-
-def make_torcs_env(**kwargs) -> gym.Env:
-    return TaskDescription(TorcsEnv(**kwargs))
-
-
-if GYM_ID not in gym.registry:
-    gym.register(id=GYM_ID, entry_point="lerobot_policy_torcs.env:make_torcs_env")
+GYM_ID = "torcs_lerobot/Torcs-v0"
 
 
 @EnvConfig.register_subclass("torcs")
@@ -61,8 +44,10 @@ class TorcsEnvConfig(EnvConfig):
     )
 
     def __post_init__(self) -> None:
-        if self.fps <= 0 or CONTROL_HZ % self.fps:
-            raise ValueError(f"bad --env.fps={self.fps}: the {CONTROL_HZ} Hz control loop needs a divisor, e.g. 10")
+        try:
+            control_steps_per_frame(self.fps)
+        except ValueError as error:
+            raise ValueError(f"bad --env.fps={self.fps}: {error}") from None
         if self.episode_length < 1:
             raise ValueError(f"bad --env.episode_length={self.episode_length}: give at least 1 step")
         self.features = {
@@ -74,19 +59,11 @@ class TorcsEnvConfig(EnvConfig):
 
     @property
     def package_name(self) -> str:
-        return "lerobot_policy_torcs"  # importing it registers GYM_ID
+        return "torcs_lerobot"  # importing it registers GYM_ID
 
     @property
     def gym_id(self) -> str:
         return GYM_ID
-
-    def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, gym.vector.VectorEnv]]:
-        """LeRobot's vector envs, with an integer `render_fps` (PyAV's video writer rejects a float)."""
-        envs = super().create_envs(n_envs, use_async_envs)
-        for vector_envs in envs.values():
-            for vec in vector_envs.values():
-                vec.metadata = {**vec.metadata, "render_fps": self.fps}
-        return envs
 
     @property
     def gym_kwargs(self) -> dict:
@@ -94,7 +71,7 @@ class TorcsEnvConfig(EnvConfig):
             "task": self.task,
             "backend": self.backend,
             "image_size": (self.image_height, self.image_width),
-            "control_steps_per_step": CONTROL_HZ // self.fps,
+            "control_steps_per_step": control_steps_per_frame(self.fps),
             "render_mode": "rgb_array",
-            "max_episode_steps": self.episode_length,
+            "episode_steps": self.episode_length,  # judged at its end: is_success
         }
