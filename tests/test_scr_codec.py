@@ -19,6 +19,7 @@ from torcs_lerobot.scr.codec import (
     parse_fields,
     parse_init,
     read_action,
+    read_state,
     scan_fields,
     scan_groups,
 )
@@ -205,6 +206,13 @@ def _same_as_general_parser(data: bytes | str) -> None:
     assert repr(fields) == repr(general_fields)  # repr: nan and the sign of zero count, and the order
     assert problems == general_problems
     assert repr(parse_fields(data)) == repr(general_fields)
+    for name in ["accel", "steer", "track", "a", "b", "inf", "x", "nope", *general_fields]:  # lazily, field by field
+        state = read_state(data)
+        assert (name in state) == (name in general_fields)
+        assert repr(state.get(name)) == repr(general_fields.get(name))
+    state = read_state(data)
+    assert bool(state) == bool(general_fields)
+    assert repr(dict(state)) == repr(general_fields) and len(state) == len(general_fields)
 
 
 def _server_state() -> bytes:
@@ -224,6 +232,7 @@ def test_fast_path_reads_recorded_and_quirky_messages_like_the_general_parser(da
 def test_fast_path_reads_our_server_state_like_the_general_parser():
     state = _server_state()
     _same_as_general_parser(state)
+    assert type(read_state(state)).__name__ == "LazyFields"  # what servers send is converted lazily
     assert fast_path(message_text(state)) is not None and fast_path(message_text(TORCS_STATE)) is not None
     assert len(parse_fields(state)["track"]) == 19 and len(parse_fields(TORCS_STATE)["opponents"]) == 36
 

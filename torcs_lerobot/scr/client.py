@@ -10,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import socket
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -22,7 +22,7 @@ from torcs_lerobot.scr.codec import (
     encode_action,
     encode_init,
     message_text,
-    parse_fields,
+    read_state,
 )
 from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl, automatic_gear
 
@@ -47,7 +47,8 @@ class ScrClient:
     """One SCR driver connection.
 
     Usage: `client.connect()`, `state = client.first_state()`, then `state = client.step(control)`
-    once per control step. States are `{field: [values]}` as sent; `client.image` holds the decoded
+    once per control step. States are `{field: [values]}` mappings as sent (each field's numbers are
+    converted when first read: `codec.read_state`); `client.image` holds the decoded
     vtorcs `img` field when the server sends one. `timeout` (s) bounds the identification and the
     wait for each state.
     """
@@ -67,7 +68,7 @@ class ScrClient:
         self.image: np.ndarray | None = None
         self.race_restarted = False  # True when the last state returned is the first of a restarted race
         self._socket: socket.socket | None = None
-        self._state: dict[str, list[float]] | None = None  # the received state not answered yet
+        self._state: Mapping[str, list[float]] | None = None  # the received state not answered yet
         self.stale_states = 0  # states skipped because a newer one was already queued
         self._refused = False  # the last receive saw "port unreachable"
 
@@ -110,13 +111,13 @@ class ScrClient:
                     "port; gym_torcs's vtorcs uses 3101), or pass the right host/port"
                 )
 
-    def first_state(self) -> dict[str, list[float]]:
+    def first_state(self) -> Mapping[str, list[float]]:
         """The state to answer next (the first one after identifying)."""
         if self._state is None:
             self._state = self._receive_state()
         return self._state
 
-    def step(self, control: CarControl) -> dict[str, list[float]]:
+    def step(self, control: CarControl) -> Mapping[str, list[float]]:
         """Answer the current state with `control` and return the next state.
 
         `gear=None` picks the gear with our automatic gearbox from the current state (SCR servers
@@ -133,7 +134,7 @@ class ScrClient:
         self.race_restarted = False
         return self.first_state()
 
-    def restart(self) -> dict[str, list[float]]:
+    def restart(self) -> Mapping[str, list[float]]:
         """Ask for a race restart (`meta 1`), identify again and return the new race's first state.
 
         The identification goes out right behind `meta 1` instead of waiting for `***restart***`:
@@ -151,7 +152,7 @@ class ScrClient:
             self._socket = None
         self._state = None
 
-    def _receive_state(self) -> dict[str, list[float]]:
+    def _receive_state(self) -> Mapping[str, list[float]]:
         """The newest state message; handles restarts (identify again) and shutdown.
 
         A server with a reply timeout (the original's 10 ms) goes on without a slow client, so
@@ -159,7 +160,7 @@ class ScrClient:
         rest of the race, so the queue is drained and only the newest state is answered
         (`stale_states` counts the skipped ones)."""
         deadline = time.monotonic() + self.timeout
-        state: dict[str, list[float]] | None = None
+        state: Mapping[str, list[float]] | None = None
         while True:
             remaining = deadline - time.monotonic()
             if state is None and remaining <= 0:
@@ -182,7 +183,7 @@ class ScrClient:
                 state = None
                 deadline = time.monotonic() + self.timeout
                 continue
-            parsed = parse_fields(text)
+            parsed = read_state(text)
             if parsed:
                 if state is not None:
                     self.stale_states += 1

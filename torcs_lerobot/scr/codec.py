@@ -12,7 +12,7 @@ from __future__ import annotations
 import itertools
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,6 +91,66 @@ def parse_fields(data: bytes | str) -> dict[str, list[float]]:
     return fields if fields is not None else scan_groups(text)[0]
 
 
+class LazyFields(Mapping[str, list[float]]):
+    """A state message's fields, each converted to floats on first access: a client reads a few
+    fields of most states (a 10 Hz env step looks at all of them once in five control steps), and
+    the conversion is most of the parsing. Reads exactly as `parse_fields`: a group whose numbers do
+    not parse is absent. Built by `read_state` only for messages without repeated names, so the
+    order of the fields is that of the groups."""
+
+    def __init__(self, numbers: dict[str, str]) -> None:
+        self._numbers = numbers  # name -> the group's text after the name
+        self._values: dict[str, list[float] | None] = {}
+
+    def _value(self, name: str) -> list[float] | None:
+        if name not in self._values:
+            numbers = self._numbers.get(name)
+            try:
+                self._values[name] = None if numbers is None else list(map(float, numbers.split()))
+            except ValueError:
+                self._values[name] = None  # as scan_groups: a group with a bad value is skipped
+        return self._values[name]
+
+    def __getitem__(self, name: str) -> list[float]:
+        value = self._value(name)
+        if value is None:
+            raise KeyError(name)
+        return value
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and self._value(name) is not None
+
+    def __iter__(self) -> Iterator[str]:
+        return (name for name in self._numbers if self._value(name) is not None)
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+    def __bool__(self) -> bool:
+        return any(True for _ in self)  # stops at the first field that parses
+
+    def __repr__(self) -> str:
+        return f"LazyFields({dict(self)!r})"
+
+
+def read_state(data: bytes | str) -> Mapping[str, list[float]]:
+    """`parse_fields` for clients: the same fields, converted lazily (`LazyFields`) when the message
+    is well formed (the fast path's test) with distinct names, else parsed at once."""
+    text = message_text(data)
+    if text.startswith("(") and text.endswith(")"):
+        parts = text[1:-1].split(")(")
+        if text.count("(") == len(parts) == text.count(")"):
+            numbers = {}
+            for part in parts:
+                name, _, rest = part.partition(" ")
+                if not (name.isascii() and name.isidentifier()) or name in numbers:
+                    break
+                numbers[name] = rest
+            else:
+                return LazyFields(numbers)
+    return parse_fields(text)
+
+
 def scan_groups(text: str) -> tuple[dict[str, list[float]], set[str]]:
     """The general parser behind `scan_fields`: any text, group by group (the reference the fast
     path must agree with)."""
@@ -116,7 +176,7 @@ def scan_groups(text: str) -> tuple[dict[str, list[float]], set[str]]:
 
 def _simple_fields(text: str) -> dict[str, list[float]] | None:
     """The fast path for what servers and clients actually send: `(name v ...)(name v ...)` with
-    nothing between or around the groups, valid names, numbers only. None for anything else, which
+    nothing between or around the groups, valid and distinct names, numbers only. None for anything else, which
     `scan_groups` then reads; for the messages taken here both give the same fields.
 
     As many `(` and `)` as parts proves that the parts are exactly `scan_groups`'s groups."""
@@ -129,10 +189,9 @@ def _simple_fields(text: str) -> dict[str, list[float]] | None:
     try:
         for part in parts:
             name, _, numbers = part.partition(" ")  # a name ending in other whitespace fails the next check
-            if not (name.isascii() and name.isidentifier()):  # for ASCII exactly _NAME
-                return None
-            if name not in fields:
-                fields[name] = list(map(float, numbers.split()))
+            if not (name.isascii() and name.isidentifier()) or name in fields:  # for ASCII exactly _NAME
+                return None  # repeated names too: the general parser also reports problems in later groups
+            fields[name] = list(map(float, numbers.split()))
     except ValueError:  # a token that is not a number
         return None
     return fields

@@ -31,12 +31,13 @@ class _Lazy:
 
 
 class LazyView(DrivingView):
-    """As `DrivingView`; `sensors` ((79,) float32) and `poses` ((n_cars, 4)) may be zero-argument
-    functions returning them. Reading either gives the array, so the view is a plain `DrivingView`
+    """As `DrivingView`; `sensors` ((79,) float32), `poses` ((n_cars, 4)) and `dims` may be
+    zero-argument functions returning them. Reading either gives the array, so the view is a plain `DrivingView`
     to everyone (the dataclass `__init__`, `replace`, `as_state` and equality included)."""
 
     sensors = _Lazy()
     poses = _Lazy()
+    dims = _Lazy()
 
     def pending(self, name: str) -> bool:
         """Whether field `name` is still a function nobody has read."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView
@@ -21,7 +23,7 @@ CAR_CONTACT_RANGE = 6.0
 _FIELD_SIZES = [(name, where.stop - where.start) for name, where in SCR_FIELD_SLICES.items()]  # vector order
 
 
-def sensor_vector(fields: dict[str, list[float]]) -> np.ndarray:
+def sensor_vector(fields: Mapping[str, list[float]]) -> np.ndarray:
     """Flatten parsed SCR fields into the SCR_VECTOR_NAMES order; missing values read 0.
     One list, one array: a slice assignment per field cost more than the parsing."""
     flat: list[float] = []
@@ -33,13 +35,13 @@ def sensor_vector(fields: dict[str, list[float]]) -> np.ndarray:
     return np.array(flat, dtype=np.float32)
 
 
-def _scalar(fields: dict[str, list[float]], name: str) -> np.float32:
+def _scalar(fields: Mapping[str, list[float]], name: str) -> np.float32:
     """One field's first value as the sensor vector holds it (float32; 0 when missing)."""
     values = fields.get(name)
     return np.float32(values[0] if values else 0.0)
 
 
-def poses_from_fields(fields: dict[str, list[float]], track: TrackGeometry) -> np.ndarray:
+def poses_from_fields(fields: Mapping[str, list[float]], track: TrackGeometry) -> np.ndarray:
     """Every car's pose from our `poses` field, else the ego pose rebuilt from its track position."""
     poses = fields.get("poses")
     if poses and len(poses) % 4 == 0:
@@ -96,8 +98,9 @@ class ScrBackend:
         self.client.close()
         self._connected = False
 
-    def _view(self, fields: dict[str, list[float]], damage_delta: float) -> DrivingView:
-        """Events now (a few scalars); the sensor vector and the poses only if read (`LazyView`)."""
+    def _view(self, fields: Mapping[str, list[float]], damage_delta: float) -> DrivingView:
+        """Events now (a few fields); the sensor vector, poses and dims only if read (`LazyView`,
+        and the client converts only the fields read: `codec.read_state`)."""
         hit = damage_delta > 0.0
         near_car = hit and bool(sensor_vector(fields)[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
         events = StepEvents(
@@ -106,15 +109,18 @@ class ScrBackend:
             damage_delta=damage_delta,
             off_track=abs(float(_scalar(fields, "trackPos"))) > 1.0,
         )
-        poses = fields.get("poses")
-        n_cars = len(poses) // 4 if poses and len(poses) % 4 == 0 else 1  # as poses_from_fields reads them
+        track = self.track
+        view = LazyView(track, lambda: sensor_vector(fields), lambda: poses_from_fields(fields, track), None,
+                        self._elapsed(fields), events)
+        view.dims = lambda: self._dims_for(len(view.poses))
+        return view
+
+    def _dims_for(self, n_cars: int) -> np.ndarray:
         if len(self._dims) != n_cars:
             self._dims = np.tile(np.asarray(CAR1_TRB1_DIMS), (n_cars, 1))  # SCR reports no sizes
-        track = self.track
-        return LazyView(track, lambda: sensor_vector(fields), lambda: poses_from_fields(fields, track), self._dims,
-                        self._elapsed(fields), events)
+        return self._dims
 
-    def _elapsed(self, fields: dict[str, list[float]]) -> float:
+    def _elapsed(self, fields: Mapping[str, list[float]]) -> float:
         """Seconds since reset: the server's race clock when it sends one. Real TORCS's control
         period alternates between 20 and 22 ms, so counting steps would run about 5 % slow."""
         if self._race_start is not None and "raceTime" in fields:
