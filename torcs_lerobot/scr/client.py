@@ -71,6 +71,8 @@ class ScrClient:
         self._state: Mapping[str, list[float]] | None = None  # the received state not answered yet
         self.stale_states = 0  # states skipped because a newer one was already queued
         self._refused = False  # the last receive saw "port unreachable"
+        self._last_command: tuple | None = None  # the last action sent, as CarControl's fields, and its bytes
+        self._last_action = b""
 
     def __enter__(self) -> ScrClient:
         self.connect()
@@ -125,11 +127,15 @@ class ScrClient:
         returns the new race's first state with `race_restarted` set. Raises ScrShutdown at the end
         of the race."""
         state = self.first_state()
-        if control.gear is None:
+        gear = control.gear
+        if gear is None:
             gear = automatic_gear(int(state["gear"][0]), state["rpm"][0] / 10.0, state["speedX"][0] / 3.6)
-            control = CarControl(steer=control.steer, accel=control.accel, brake=control.brake, gear=gear,
-                                 clutch=control.clutch, focus=control.focus, meta=control.meta)  # replace() costs 10x
-        self._send(encode_action(control))
+        command = (control.steer, control.accel, control.brake, gear, control.clutch, control.focus, control.meta)
+        if command != self._last_command:  # a 10 Hz env holds one command for 5 steps: encode it once
+            steer, accel, brake, gear, clutch, focus, meta = command
+            self._last_action = encode_action(CarControl(steer, accel, brake, gear, clutch, focus, meta))
+            self._last_command = command
+        self._send(self._last_action)
         self._state = None
         self.race_restarted = False
         return self.first_state()
