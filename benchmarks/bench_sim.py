@@ -14,6 +14,7 @@ speed is on the banked oval michigan, where the corners, not the engine, set it)
 from __future__ import annotations
 
 import json
+import os
 import time
 from pathlib import Path
 
@@ -92,6 +93,7 @@ def run() -> dict:
         "reference_top_speed_kmh_simuv2_equations": round(float(simuv2_top_speed_kmh()), 1),
         "reference_torcs_measured": _torcs_measured(),
         "targets": TARGETS,
+        "load_average_1min_at_end": round(os.getloadavg()[0], 2),  # the machine may be shared
         "how": "tl-street straight, 500-step rounds from reset (best of 8), CarControl(accel=0.2); "
                "physics: one car on flat asphalt mu 1.2, full throttle, automatic gearbox",
     }
