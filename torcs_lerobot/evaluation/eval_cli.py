@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from lerobot.configs import parser
 from lerobot.utils.import_utils import register_third_party_plugins
+from tqdm import tqdm
 
 from torcs_lerobot.tasks import EVAL_SEEDS, family_of, task_spec
 
@@ -82,7 +83,7 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
     episodes = {}
     for code in codes:
         episodes[code] = []
-        for n, seed in enumerate(seeds[: cfg.episodes]):
+        for n, seed in enumerate(tqdm(seeds[: cfg.episodes], desc=f"code {code}", unit="episode")):
             frames = [] if n < cfg.videos else None
             episodes[code].append(drive_policy(env, policy, batch_of, seed, code, frames))
             if frames:

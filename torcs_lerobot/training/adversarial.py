@@ -89,6 +89,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
 
     bar = tqdm(range(state["iteration"], loop.iterations), desc=f"{pcfg.type} {cfg.env.task}", unit="it",
                initial=state["iteration"], total=loop.iterations)  # fmt: skip
+    t_last = time.monotonic() - t_start  # when the last iteration ended
     for iteration in bar:
         # 1. Rollouts: each episode on the next training seed, with the next code.
         policy.eval()
@@ -149,7 +150,10 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
                         code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}",
                         w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip
         state["iteration"] = iteration + 1
-        out_of_time = cfg.time_limit_min is not None and time.monotonic() - t_start > 60 * cfg.time_limit_min
+        # Stop when another iteration as long as the last one would overrun the budget.
+        elapsed = time.monotonic() - t_start
+        out_of_time = cfg.time_limit_min is not None and elapsed + (elapsed - t_last) > 60 * cfg.time_limit_min
+        t_last = elapsed
         if state["iteration"] % cfg.save_freq == 0 or state["iteration"] == loop.iterations or out_of_time:
             save_checkpoint(out, state["iteration"], loop.iterations, cfg, policy, preprocessor, postprocessor,
                             optimizers, state)  # fmt: skip

@@ -34,7 +34,8 @@ class TrainEnvConfig:
     task: str = "pass"
     backend: str = "embedded"
     num_envs: int = 2
-    vectorization: str = "async"  # async (one process per env) or sync
+    # torcs (torcs_lerobot.envs.vector: workers holding several envs), async (gymnasium, one process per env), sync
+    vectorization: str = "torcs"
     fps: int = 10  # the datasets' rate: 5 control steps of 20 ms per step
     max_frames: int = 60  # frames per rollout, the length of a demonstration
     image_size: tuple[int, int] = (110, 200)  # (height, width): the datasets' camera size

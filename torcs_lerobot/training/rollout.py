@@ -1,9 +1,9 @@
 """Rollouts: drive a policy in vector envs and cut the stream of steps into `Path`s, one per episode.
 
 Each episode starts on the next seed of a rollout seed stream (training seeds above the datasets'
-recorded ones, never `EVAL_SEEDS`) with its own latent code; the envs run with autoreset disabled
-and are reset one by one (`reset_mask`), so every path has a known seed and code. The judge's
-`info["behaviour"]` at the episode's end is stored with the path.
+recorded ones, never `EVAL_SEEDS`) with its own latent code; every env that ends an episode is reset
+on the step it ends (`reset_mask`, before any autoreset), so every path has a known seed and code.
+The judge's `info["behaviour"]` at the episode's end is stored with the path.
 """
 
 from __future__ import annotations
@@ -18,31 +18,36 @@ from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS
 from torcs_lerobot.training.buffer import IMAGE_KEY, Path
 
+VECTORIZATIONS = ("torcs", "async", "sync")
 # act(observations (N, ...) under policy keys, latents (N, K) or None, started (N,) bool) -> (actions, latents)
 Act = Callable[[dict[str, np.ndarray], np.ndarray | None, np.ndarray], tuple[np.ndarray, np.ndarray | None]]
 
 
-def _make_env(task: str, backend: str, control_steps_per_step: int, max_frames: int, image_size: tuple[int, int],
-              observe_image: bool):
+def _make_env(env_kwargs: dict):
     import torcs_lerobot  # noqa: F401  (registers the env id in spawned workers)
 
     # episode_steps, not gymnasium's max_episode_steps: the env judges the episode it truncates itself.
-    return gym.make(
-        ENV_ID, task=task, backend=backend, control_steps_per_step=control_steps_per_step,
-        image_size=image_size, episode_steps=max_frames, observe_image=observe_image,
-    )  # fmt: skip
+    return gym.make(ENV_ID, **env_kwargs)
 
 
 def make_vector_env(
-    task: str, num_envs: int, *, backend: str = "embedded", vectorization: str = "async", fps: int = 10,
+    task: str, num_envs: int, *, backend: str = "embedded", vectorization: str = "torcs", fps: int = 10,
     max_frames: int = 60, image_size: tuple[int, int] = (110, 200), observe_image: bool = True,
 ) -> gym.vector.VectorEnv:
-    """`num_envs` copies of the env (async: one process each), autoreset off: the caller resets them."""
-    if vectorization not in ("async", "sync"):
-        raise ValueError(f"--env.vectorization={vectorization!r}: choose async or sync")
+    """`num_envs` copies of the env: "torcs" (torcs_lerobot.envs.vector: a few workers holding several
+    envs each, frames in shared memory), gymnasium's "async" (one process per env) or "sync". The
+    caller resets each env itself (a done env is reset through `reset_mask` before its next step)."""
+    if vectorization not in VECTORIZATIONS:
+        raise ValueError(f"--env.vectorization={vectorization!r}: choose one of {', '.join(VECTORIZATIONS)}")
     if 50 % fps:
         raise ValueError(f"--env.fps={fps}: choose a divisor of TORCS's 50 Hz control rate, e.g. 10")
-    factory = partial(_make_env, task, backend, 50 // fps, max_frames, tuple(image_size), observe_image)
+    env_kwargs = dict(task=task, backend=backend, control_steps_per_step=50 // fps, image_size=tuple(image_size),
+                      episode_steps=max_frames, observe_image=observe_image)  # fmt: skip
+    if vectorization == "torcs":
+        from torcs_lerobot.envs.vector import make_vector_env as make_torcs_vector_env
+
+        return make_torcs_vector_env(num_envs, **env_kwargs)
+    factory = partial(_make_env, env_kwargs)
     mode = gym.vector.AutoresetMode.DISABLED
     if vectorization == "sync":
         return gym.vector.SyncVectorEnv([factory] * num_envs, autoreset_mode=mode)
