@@ -9,7 +9,7 @@ import sys
 import time
 
 import pytest
-from _hub_fixtures import subprocess_env
+from _hub_fixtures import subprocess_env, write_tiny_dataset
 
 ARGS = ("--task", "lap", "--frames", "20", "--image-size", "32x48")
 
@@ -86,3 +86,17 @@ def test_ctrl_c_during_start_up_exits_130_without_a_traceback(tmp_path):
     assert process.returncode == 130, stderr[-2000:]
     assert "Traceback" not in stderr and "torcs-record: interrupted" in stderr, stderr[-2000:]
     assert not root.exists()  # nothing half-created
+
+
+def test_resume_prints_what_repair_did_and_keeps_the_readable_episodes(tmp_path, capsys):
+    from torcs_recording.cli import main
+
+    root = write_tiny_dataset(tmp_path / "damaged", episodes=3)
+    data = root / "data" / "chunk-000" / "file-001.parquet"
+    data.write_bytes(data.read_bytes()[:100])  # truncated: no parquet footer
+    assert main(["--task", "pass_left", "--episodes", "2", "--image-size", "32x48", "--root", str(root),
+                 "--resume"]) == 0  # the two readable episodes are all that was asked for
+    out = capsys.readouterr().out
+    assert "repair: moved data/chunk-000/file-001.parquet to damaged/" in out and "truncated" in out
+    assert (root / "damaged" / "data" / "chunk-000" / "file-001.parquet").exists()
+    assert _load(root).num_episodes == 2

@@ -109,7 +109,8 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
     defaults = {**DEFAULTS, "image_size": parse_image_size(DEFAULTS["image_size"]), "frames": args.spec.frames,
                 "fps": args.spec.fps}
     for key, option in RESUME_SETTINGS.items():
-        given, before = getattr(args, key), recorded.get(key, DEFAULTS.get(key) if recorded else None)
+        # (a dataset recorded before --camera existed shows our camera; other settings it lacks are not checked)
+        given, before = getattr(args, key), recorded.get(key, "ours" if key == "camera" and recorded else None)
         if key == "image_size" and before is not None:
             before = tuple(before)
         if given is not None and before is not None and given != before:
