@@ -7,8 +7,6 @@ backend alone.
 from pathlib import Path
 
 import numpy as np
-from matplotlib.collections import PolyCollection
-from matplotlib.figure import Figure
 
 from torcs_lerobot.render import palette
 from torcs_lerobot.render.topdown import quads_between, track_outlines
@@ -19,6 +17,10 @@ def plot_trajectories(track, trajectories: dict[str, np.ndarray], path, title: s
     """Draw the whole track (road, edges, dashed centreline) and each named (n, 2) world-xy
     trajectory to a PNG at `path`; returns the path. With `focus_margin` (m) the view is cropped to
     the trajectories plus that margin, so a 6 m lane change stays visible on a 2 km track."""
+    # Imported here: matplotlib costs about half a second that every env start would pay otherwise.
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+
     for name, xy in trajectories.items():
         xy = np.asarray(xy)
         if xy.ndim != 2 or xy.shape[1] < 2:
