@@ -1,0 +1,155 @@
+"""torcs-train end to end at tiny size for gail, infogail, causal_infogail and ddpg, through the real
+console scripts: the checkpoint it writes loads in torcs-eval and in lerobot-eval, and resume continues."""
+
+from __future__ import annotations
+
+import json
+
+import lerobot_policy_torcs  # noqa: F401  (registers the policy types and the torcs env)
+import pytest
+from _policy_fixtures import IMAGE_SIZE, pass_datasets, run_console  # noqa: F401
+
+from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS
+
+TINY_NETS = (
+    "--policy.cnn_channels=[4,4,4,4]", "--policy.trunk_channels=4", "--policy.hidden_dims=[8]",
+    "--policy.critic_channels=[4,4]", "--policy.critic_image_size=[16,16]", "--policy.critic_hidden_dims=[8]",
+)  # fmt: skip
+TINY_LOOP = (
+    "--env.num_envs=1", "--env.max_frames=6", f"--env.image_size=[{IMAGE_SIZE[0]},{IMAGE_SIZE[1]}]",
+    "--loop.iterations=2", "--loop.first_paths=2", "--loop.paths_per_iteration=2", "--loop.critic_batch=8",
+    "--loop.critic_steps_first=2", "--loop.critic_steps=2", "--loop.posterior_steps=2", "--loop.posterior_batch=8",
+    "--loop.value_steps=2", "--loop.bc.steps=2", "--loop.bc.batch_size=8", "--loop.ppo_epochs=1",
+    "--loop.vae_steps=2", "--loop.vae_window=4", "--loop.vae_batch=2", "--save_freq=1",
+)  # fmt: skip
+LEROBOT_EVAL = (
+    "--env.type=torcs", "--env.task=pass_left", f"--env.image_height={IMAGE_SIZE[0]}",
+    f"--env.image_width={IMAGE_SIZE[1]}", "--env.episode_length=4", "--eval.n_episodes=1", "--eval.batch_size=1",
+    "--eval.use_async_envs=false", "--policy.device=cpu",
+)  # fmt: skip
+
+
+def common(policy_type: str, root, out) -> list[str]:
+    return [f"--policy.type={policy_type}", "--policy.device=cpu", "--policy.push_to_hub=false",
+            f"--dataset.root={root}", f"--output_dir={out}"]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def mixed_dataset(tmp_path_factory):
+    root = tmp_path_factory.mktemp("mixed") / "mixed"
+    # one whole mixed run (140 frames: the judge keeps only episodes that did both sub-tasks)
+    run_console("torcs-record", "--task", "mixed", "--episodes", "1", "--image-size",
+                f"{IMAGE_SIZE[0]}x{IMAGE_SIZE[1]}", "--root", root, "--repo-id", "local/mixed")  # fmt: skip
+    return root
+
+
+def metrics_of(out) -> list[dict]:
+    return [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+
+
+def check_checkpoints(out, iterations: int) -> None:
+    last = out / "checkpoints" / "last"
+    assert last.is_symlink() and last.resolve().name == f"{iterations:06d}"
+    for name in ("config.json", "model.safetensors", "train_config.json", "policy_preprocessor.json"):
+        assert (last / "pretrained_model" / name).exists(), name
+    assert (last / "training_state" / "loop_state.json").exists()
+
+
+def lerobot_eval(out, tmp_path, *extra) -> None:
+    run_console("lerobot-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", *LEROBOT_EVAL, *extra,
+                f"--output_dir={tmp_path / 'lerobot_eval'}")  # fmt: skip
+    info = json.loads((tmp_path / "lerobot_eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1
+
+
+def torcs_eval(out, tmp_path, task: str, *extra) -> dict:
+    run_console("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", f"--task={task}",
+                "--episodes=2", "--expert_episodes=1", "--max_frames=6", *extra,
+                f"--output_dir={tmp_path / 'eval'}")  # fmt: skip
+    report = json.loads((tmp_path / "eval" / "eval.json").read_text())
+    assert report["seeds"][0] in EVAL_SEEDS
+    assert (tmp_path / "eval" / "trajectories.png").exists()
+    return report
+
+
+def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa: F811
+    out = tmp_path / "run"
+    root = f"{pass_datasets['pass_left']},{pass_datasets['pass_right']}"
+    # The default vectorization (torcs_lerobot.envs.vector), on one env.
+    run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", *TINY_NETS, *TINY_LOOP)
+    rows = metrics_of(out)
+    assert [r["iteration"] for r in rows] == [1, 2]
+    assert rows[0]["episodes"] == 2 and rows[1]["episodes"] == 4
+    for key in ("dist_code0", "dist_code1", "code_behaviour_acc", "posterior_acc_demos", "wasserstein", "kl"):
+        assert key in rows[-1], key
+    assert (out / "metrics.csv").read_text().count("\n") == 3
+    check_checkpoints(out, 2)
+    state = json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())
+    # rollouts ran on training seeds above the demonstrations' (recorded from seed 0), never evaluation seeds
+    assert state["next_seed"] in TRAIN_SEEDS and state["next_seed"] >= 4
+
+    report = torcs_eval(out, tmp_path, "pass", "--videos=1")
+    assert set(report["per_code"]) == {"0", "1"}
+    assert 0.0 <= report["code_behaviour_accuracy"] <= 1.0
+    assert 0.5 <= report["posterior_accuracy_expert_pairs"] <= 1.0  # best assignment of 2 codes
+    assert len(list((tmp_path / "eval").glob("video_code*_seed*.mp4"))) == 2
+    lerobot_eval(out, tmp_path, "--policy.latent_code=0")
+
+    # Resume: one more iteration from the last checkpoint, with its seed stream and episode count.
+    run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", *TINY_NETS,
+                *[a for a in TINY_LOOP if not a.startswith("--loop.iterations")], "--loop.iterations=3",
+                "--resume=true")  # fmt: skip
+    rows = metrics_of(out)
+    assert [r["iteration"] for r in rows] == [1, 2, 3] and rows[-1]["episodes"] == 6
+    check_checkpoints(out, 3)
+    resumed = json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())
+    assert resumed["next_seed"] > state["next_seed"]
+
+
+def test_gail_with_ppo(pass_datasets, tmp_path):  # noqa: F811
+    out = tmp_path / "run"
+    run_console("torcs-train", *common("gail", pass_datasets["pass_left"], out), "--env.task=pass_left",
+                "--env.vectorization=sync", "--loop.update=ppo", *TINY_NETS, *TINY_LOOP)  # fmt: skip
+    rows = metrics_of(out)
+    assert len(rows) == 2 and "ppo_loss" in rows[-1] and "posterior_acc_demos" not in rows[-1]
+    check_checkpoints(out, 2)
+    report = torcs_eval(out, tmp_path, "pass")
+    assert set(report["per_code"]) == {"-1"} and "posterior_accuracy_expert_pairs" not in report
+    lerobot_eval(out, tmp_path)
+
+
+def test_causal_infogail_on_mixed_runs(mixed_dataset, tmp_path):
+    out = tmp_path / "run"
+    run_console("torcs-train", *common("causal_infogail", mixed_dataset, out), "--env.task=mixed",
+                "--env.vectorization=async", *TINY_NETS, *TINY_LOOP)  # fmt: skip
+    assert len(metrics_of(out)) == 2
+    check_checkpoints(out, 2)
+    report = torcs_eval(out, tmp_path, "mixed")
+    assert 0.5 <= report["subtask_accuracy_per_frame"] <= 1.0
+    lerobot_eval(out, tmp_path)
+
+
+def test_ddpg(pass_datasets, tmp_path):  # noqa: F811
+    out = tmp_path / "run"
+    run_console("torcs-train", *common("ddpg", pass_datasets["pass_left"], out), "--env.task=pass",
+                "--env.vectorization=sync", "--env.num_envs=1", "--env.max_frames=6", "--policy.hidden_dims=[8,8]",
+                "--ddpg.steps=16", "--ddpg.warmup_steps=4", "--ddpg.batch_size=4", "--ddpg.log_every=8",
+                "--save_freq=1")  # fmt: skip
+    rows = metrics_of(out)
+    assert [r["env_steps"] for r in rows] == [8, 16] and rows[-1]["critic_loss"] is not None
+    check_checkpoints(out, 2)
+    report = torcs_eval(out, tmp_path, "pass")
+    assert report["overall"]["episodes"] == 2
+    lerobot_eval(out, tmp_path)
+
+
+def test_bad_input_is_one_clear_line(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    train = Path(sys.executable).parent / "torcs-train"
+    result = subprocess.run([str(train), "--policy.type=infogail", "--policy.push_to_hub=false",
+                             f"--dataset.root={tmp_path}", f"--output_dir={tmp_path / 'o'}"],
+                            capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert result.returncode != 0 and "is not a LeRobot dataset" in result.stderr
