@@ -26,7 +26,7 @@ WORK = ROOT / "outputs" / "bench_learning"
 RESULTS = Path(__file__).parent / "results"
 BIN = Path(sys.executable).parent
 IMAGE = (56, 100)
-TIME_LIMIT_MIN = 28
+TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 28))
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
 SMALL_NETS = (
@@ -45,6 +45,7 @@ RUNS = {
     "infogail_traffic": ("infogail", "traffic", SMALL_NETS + LOOP + ("--env.max_frames=500",)),
     "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + ("--env.max_frames=140",)),
     "ddpg_traffic": ("ddpg", "traffic", ("--env.max_frames=500", "--ddpg.steps=200000")),
+    "ddpg_pass": ("ddpg", "pass", ("--ddpg.steps=200000", "--ddpg.log_every=2000")),
 }  # fmt: skip
 TARGETS = {
     "infogail_pass": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
