@@ -83,6 +83,9 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
     for key in ("dist_code0", "dist_code1", "code_behaviour_acc", "posterior_acc_demos", "wasserstein", "kl"):
         assert key in rows[-1], key
     assert (out / "metrics.csv").read_text().count("\n") == 3
+    episodes = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert [e["code"] for e in episodes] == [0, 1, 0, 1]  # alternated per episode
+    assert all(e["behaviour"] in (-1, 0, 1) and e["seed"] in TRAIN_SEEDS for e in episodes)
     check_checkpoints(out, 2)
     state = json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())
     # rollouts ran on training seeds above the demonstrations' (recorded from seed 0), never evaluation seeds

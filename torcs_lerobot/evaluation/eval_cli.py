@@ -9,6 +9,7 @@ checkpoint's run folder holds metrics.jsonl; prints a table.
 
 import json
 import logging
+import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -156,7 +157,10 @@ def format_table(report: dict) -> str:
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     register_third_party_plugins()
-    evaluate()
+    try:
+        evaluate()
+    except ValueError as error:  # bad input: one line naming it and the fix, no traceback
+        raise SystemExit(f"{Path(sys.argv[0]).name}: error: {error}") from None
 
 
 if __name__ == "__main__":

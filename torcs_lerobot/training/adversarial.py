@@ -30,7 +30,7 @@ from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
 from torcs_lerobot.training.factory import Batcher, build_policy, load_matching_weights
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
-from torcs_lerobot.training.metrics import MetricsLog
+from torcs_lerobot.training.metrics import MetricsLog, log_episodes
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import adversarial_reward, log_posterior
 from torcs_lerobot.training.rollout import collect_paths, make_vector_env, rollout_seeds
@@ -98,6 +98,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         state["episodes"] += len(paths)
         state["next_seed"] = paths[-1].seed + 1
         buffer.add(paths)
+        log_episodes(out, iteration + 1, paths)
         policy.train()
 
         # 2. Critic: expert pairs against pairs from the replay buffer's recent paths.

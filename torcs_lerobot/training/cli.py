@@ -3,6 +3,8 @@
 # no `from __future__ import annotations`: parser.wrap reads the annotation as a class
 
 import logging
+import sys
+from pathlib import Path
 
 from lerobot.configs import parser
 from lerobot.utils.import_utils import register_third_party_plugins
@@ -25,7 +27,10 @@ def train(cfg: TorcsTrainConfig):
 def main() -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     register_third_party_plugins()  # our policy types register themselves on import
-    train()
+    try:
+        train()
+    except ValueError as error:  # bad input: one line naming it and the fix, no traceback
+        raise SystemExit(f"{Path(sys.argv[0]).name}: error: {error}") from None
 
 
 if __name__ == "__main__":

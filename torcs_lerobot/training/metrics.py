@@ -1,4 +1,5 @@
-"""Metric rows as JSON lines and CSV (one row per iteration), appended so that a resumed run continues."""
+"""Metric rows as JSON lines and CSV (one row per iteration) and one line per rollout episode, appended so
+that a resumed run continues."""
 
 from __future__ import annotations
 
@@ -31,6 +32,14 @@ class MetricsLog:
         if not self.jsonl.exists():
             return []
         return [json.loads(line) for line in self.jsonl.read_text().splitlines() if line.strip()]
+
+
+def log_episodes(output_dir: Path, iteration: int, paths) -> None:
+    """One JSON line per rollout episode: its seed, code and the behaviour the judge says it showed."""
+    with (output_dir / "episodes.jsonl").open("a") as f:
+        for p in paths:
+            f.write(json.dumps({"iteration": iteration, "seed": p.seed, "code": p.code, "behaviour": p.behaviour,
+                                "dist_raced": p.dist_raced, "frames": len(p), "failures": p.failures}) + "\n")
 
 
 def _plain(value):
