@@ -302,3 +302,17 @@ def test_frozen_features_cache_per_dataset(dataset, raw_batch, tmp_path):
         assert torch.allclose(policy.mean_action(cached, latent), policy.mean_action(batch, latent), atol=1e-3)
     with pytest.raises(KeyError, match="not in the feature cache"):
         cache.lookup(torch.tensor([10**6]))
+
+
+def test_constant_state_columns_stay_bounded_after_normalisation(dataset, raw_batch):
+    """speedZ, the previous brakes and damage never vary in the demonstrations (std 0): a policy's
+    first brake or scratch must still reach the model as a moderate number, not as 1e7."""
+    from lerobot_policy_torcs.common.processor import MIN_STATE_STD
+
+    constant = torch.as_tensor(dataset.meta.stats[STATE_KEY]["std"]) < 1e-6
+    assert constant.any()  # the case this guards against is in the recorded data
+    _, preprocessor, _ = build("torcs_bc", dataset)
+    batch = clone(raw_batch)
+    batch[STATE_KEY][:, constant] += 1.0  # one unit away from what the demonstrations always held
+    state = preprocessor(batch)[STATE_KEY]
+    torch.testing.assert_close(state[:, constant], torch.full_like(state[:, constant], 1.0 / MIN_STATE_STD))

@@ -17,7 +17,6 @@ import torch
 from torcs_lerobot.training.buffer import IMAGE_KEY
 
 LABEL_KEY = "latent_label"
-MIN_STATE_STD = 0.1  # in the state's own units (km/h, action units, damage points)
 OBSERVATION_KEYS = (IMAGE_KEY, "observation.state", "observation.sensors")
 
 
@@ -60,7 +59,7 @@ def load_dataset_meta(root: str) -> tuple[object, dict]:
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
     metas = [LeRobotDatasetMetadata(f"local/{path.name}", root=path) for path in parse_roots(root)]
-    return metas[0], floor_std(aggregate_stats([meta.stats for meta in metas]))
+    return metas[0], aggregate_stats([meta.stats for meta in metas])
 
 
 def load_expert_data(root: str, video_backend: str = "pyav") -> ExpertData:
@@ -89,16 +88,7 @@ def load_expert_data(root: str, video_backend: str = "pyav") -> ExpertData:
     arrays = {key: np.concatenate(parts) for key, parts in columns.items() if parts}
     labels = arrays.pop(LABEL_KEY, np.full(len(arrays["action"]), -1)).reshape(-1)
     actions = arrays.pop("action").astype(np.float32)
-    return ExpertData(arrays, actions, labels, np.concatenate(episodes), seeds, meta, floor_std(aggregate_stats(stats)))
-
-
-def floor_std(stats: dict, key: str = "observation.state", minimum: float = MIN_STATE_STD) -> dict:
-    """Floor the state's standard deviation. Columns that are constant in the demonstrations (speedZ,
-    brake at t-1 and t-2, damage) have std 0, and mean/std normalisation would turn the policy's
-    first brake or scratch into a value of 1e7 that the critic and the trunks cannot take."""
-    if key in stats and "std" in stats[key]:
-        stats[key]["std"] = np.maximum(np.asarray(stats[key]["std"]), minimum)
-    return stats
+    return ExpertData(arrays, actions, labels, np.concatenate(episodes), seeds, meta, aggregate_stats(stats))
 
 
 def _recorded_seeds(root: Path) -> list[int]:

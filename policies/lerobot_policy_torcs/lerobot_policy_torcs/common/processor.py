@@ -10,8 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import torch
-from lerobot.configs import PipelineFeatureType, PolicyFeature
+from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import TransitionKey
 from lerobot.processor import PolicyProcessorPipeline, ProcessorStep, ProcessorStepRegistry
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
@@ -19,6 +20,7 @@ from lerobot.processor.factory import make_default_policy_processor_steps, make_
 from lerobot_policy_torcs.common.config import TorcsPolicyConfig
 
 KEEP_DECLARED_INPUTS = "torcs_keep_declared_inputs"
+MIN_STATE_STD = 0.1  # in the state's own units (km/h, action units, damage points)
 
 
 @ProcessorStepRegistry.register(KEEP_DECLARED_INPUTS)
@@ -52,9 +54,23 @@ def make_torcs_pre_post_processors(
 ) -> tuple[PolicyProcessorPipeline, PolicyProcessorPipeline]:
     """rename -> keep declared inputs -> batch -> device -> normalise; unnormalise -> cpu."""
     config.validate_features()
-    steps = make_default_policy_processor_steps(config, dataset_stats)
+    steps = make_default_policy_processor_steps(config, floor_state_std(config, dataset_stats))
     keep = KeepDeclaredInputsStep(keys=list(config.input_features))
     return make_policy_processor_pipelines(
         input_steps=[steps.rename_observations, keep, steps.add_batch_dim, steps.to_device, steps.normalize],
         output_steps=[steps.unnormalize, steps.to_cpu],
     )
+
+
+def floor_state_std(config: TorcsPolicyConfig, dataset_stats: dict[str, dict] | None) -> dict[str, dict] | None:
+    """The stats with every state input's std floored at MIN_STATE_STD. Columns that are constant in
+    the demonstrations (speedZ, the brakes at t-1 and t-2, damage) have std 0, and mean/std
+    normalisation would turn a policy's first brake or scratch into a value of 1e7."""
+    if dataset_stats is None:
+        return None
+    stats = dict(dataset_stats)
+    for key, feature in config.input_features.items():
+        if feature.type is FeatureType.STATE and "std" in stats.get(key, {}):
+            std = np.asarray(stats[key]["std"], dtype=np.float32)
+            stats[key] = {**stats[key], "std": np.maximum(std, MIN_STATE_STD)}
+    return stats
