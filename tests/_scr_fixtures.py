@@ -1,8 +1,9 @@
-"""Shared helpers for tests that drive a real `torcs-scr-server` subprocess on 127.0.0.1."""
+"""Shared helpers for tests that drive a real `torcs-scr-server` subprocess (or real TORCS) on 127.0.0.1."""
 
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
 import subprocess
 import sys
@@ -35,3 +36,13 @@ def scr_server(task: str, seed: int | None = None, timeout_us: int | None = None
         except subprocess.TimeoutExpired:
             server.kill()
             server.wait()
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process `pid` still runs (a zombie that only waits to be reaped counts as gone)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as stat:
+        return stat.read().split()[2] != "Z"

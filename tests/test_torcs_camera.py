@@ -4,7 +4,6 @@ process left behind."""
 from __future__ import annotations
 
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -12,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+from _scr_fixtures import process_alive
 
 from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.experts import make_expert
@@ -24,15 +24,6 @@ pytestmark = pytest.mark.skipif(torcs_missing_reason(gui=True) is not None, reas
 CAMERA = TorcsCamera()
 CAR_HALF_LENGTH = 2.26   # m, car1-trb1: the opponent's visible rear is this far behind its centre
 EYE_FORWARD = 0.75       # m, the bonnet view's eye ahead of the centre of gravity (car1-trb1's driver x)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    with open(f"/proc/{pid}/stat") as stat:
-        return stat.read().split()[2] != "Z"
 
 
 def _car_column(frame: np.ndarray) -> tuple[float, int]:
@@ -90,7 +81,7 @@ def test_pass_left_frames_show_the_car_ahead_and_follow_the_poses():
     columns, expected = np.array(seen).T
     assert np.mean(np.abs(columns - expected)) < 8.0 and np.max(np.abs(columns - expected)) < 25.0
     assert columns[-1] - columns[0] > 60.0 and np.all(np.diff(columns[::5]) > 0)
-    assert not _alive(pid) and not _alive(display_pid)                  # TORCS and its Xvfb are gone
+    assert not process_alive(pid) and not process_alive(display_pid)                  # TORCS and its Xvfb are gone
 
 
 def test_two_camera_instances_run_on_their_own_displays():
@@ -123,13 +114,13 @@ def test_killing_the_python_side_leaves_neither_torcs_nor_xvfb(tmp_path):
     parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     torcs_pid, xvfb_pid, local_dir, frame_file = parent.stdout.readline().split()
     pids = [int(torcs_pid), int(xvfb_pid)]
-    assert all(_alive(pid) for pid in pids)
+    assert all(process_alive(pid) for pid in pids)
     parent.send_signal(signal.SIGKILL)
     parent.wait()
     deadline = time.monotonic() + 5.0
-    while any(_alive(pid) for pid in pids) and time.monotonic() < deadline:
+    while any(process_alive(pid) for pid in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not any(_alive(pid) for pid in pids)
+    assert not any(process_alive(pid) for pid in pids)
     subprocess.run(["rm", "-rf", local_dir, frame_file], check=True)   # the killed launcher could not clean up
 
 
@@ -171,6 +162,6 @@ def test_race_end_in_gui_mode_sends_shutdown_and_exits():
                 client.step(CarControl(accel=1.0, gear=1))
         client.close()
         deadline = time.monotonic() + 5.0
-        while _alive(pid) and time.monotonic() < deadline:
+        while process_alive(pid) and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not _alive(pid)
+        assert not process_alive(pid)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import shutil
 import signal
 import subprocess
@@ -10,6 +9,7 @@ import sys
 import time
 
 import pytest
+from _scr_fixtures import process_alive
 
 from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.scr import ScrClient
@@ -25,15 +25,6 @@ SCENARIO = Scenario(track="tl-street", ego=CarSpawn(s=100.0, lateral=0.0, speed=
 def _race(scenario: Scenario = SCENARIO):
     track = load_track(scenario.track)
     return race_for_scenario(scenario, race_track(scenario.track), track.length, track.width)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    with open(f"/proc/{pid}/stat") as stat:
-        return stat.read().split()[2] != "Z"
 
 
 def test_meta_restart_relaunches_the_race():
@@ -89,13 +80,13 @@ def test_killing_the_python_side_leaves_no_torcs_behind(tmp_path):
     parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
     pid_text, local_dir = parent.stdout.readline().split()
     torcs_pid = int(pid_text)
-    assert _alive(torcs_pid)
+    assert process_alive(torcs_pid)
     parent.send_signal(signal.SIGKILL)
     parent.wait()
     deadline = time.monotonic() + 5.0
-    while _alive(torcs_pid) and time.monotonic() < deadline:
+    while process_alive(torcs_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert not _alive(torcs_pid)
+    assert not process_alive(torcs_pid)
     shutil.rmtree(local_dir)  # the killed launcher could not clean up its local dir
 
 
