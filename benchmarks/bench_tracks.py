@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 from torcs_lerobot.tracks import kernels, load_track, parse_track_xml
-from torcs_lerobot.tracks.loading import track_path, torcs_tracks
+from torcs_lerobot.tracks.loading import torcs_tracks, track_path
 
 TARGET_LOCATE_METHOD_US = 10.0  # Python-level call with a hint
 TARGET_LOCATE_KERNEL_US = 1.0  # from inside other numba code

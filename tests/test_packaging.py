@@ -47,3 +47,10 @@ def test_wheel_ships_tracks_and_card_templates_and_runs_from_them(tmp_path):
     site = str(tmp_path / "site")
     subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[1])\n" + USE_THE_WHEEL, site],
                    check=True, timeout=120)
+
+
+def test_the_tree_is_ruff_clean():
+    """pyproject's [tool.ruff] rules hold over the whole tree (ruff comes with the test extra)."""
+    result = subprocess.run([sys.executable, "-m", "ruff", "check", "--output-format", "concise", str(REPO_ROOT)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stdout + result.stderr

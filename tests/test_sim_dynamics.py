@@ -9,8 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from torcs_lerobot.sim import (CarControl, CarParams, CarSpawn, LaneChange, OpponentPlan, Scenario, Simulator,
-                               automatic_gear)
+from torcs_lerobot.sim import (
+    CarControl,
+    CarParams,
+    CarSpawn,
+    LaneChange,
+    OpponentPlan,
+    Scenario,
+    Simulator,
+    automatic_gear,
+)
 from torcs_lerobot.sim.dynamics import CAR_INPUT, CAR_STATE, car_substep
 from torcs_lerobot.sim.sanity import straight_line_run
 from torcs_lerobot.tracks import load_track

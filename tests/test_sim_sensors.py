@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from torcs_lerobot.sim import (SCR_VECTOR_NAMES, CarControl, CarSpawn, OpponentPlan, Scenario, Simulator,
-                               SNAKEOIL_ANGLES)
+from torcs_lerobot.sim import SCR_VECTOR_NAMES, SNAKEOIL_ANGLES, CarControl, CarSpawn, OpponentPlan, Scenario, Simulator
 from torcs_lerobot.tracks import load_track
 
 TRACK = "tl-street"   # 12 m wide, starts with an 800 m straight

@@ -133,7 +133,7 @@ def _cross_section(
     normal_x = -math.sin(heading)
     normal_y = math.cos(heading)
     for j in range(N_STATIONS):
-        height = style[BARRIER_HEIGHT] if j == RIGHT_BARRIER_TOP or j == LEFT_BARRIER_TOP else 0.0
+        height = style[BARRIER_HEIGHT] if j == RIGHT_BARRIER_TOP or j == LEFT_BARRIER_TOP else 0.0  # noqa: SIM109 (numba)
         to_camera(camera, x + laterals[j] * normal_x, y + laterals[j] * normal_y, z + height, out, j)
     return depth
 

@@ -19,7 +19,7 @@ CAR_STATE = np.dtype([
     ("x", "f8"), ("y", "f8"), ("z", "f8"), ("yaw", "f8"),      # world pose (z: CG above the world origin)
     ("vx", "f8"), ("vy", "f8"), ("yaw_rate", "f8"),             # world-frame velocity (m/s), rad/s
     ("speed_z", "f8"),                                          # m/s, vertical speed from the track's elevation
-    ("ax", "f8"), ("ay", "f8"),                                 # car-frame acceleration of the last step (load transfer)
+    ("ax", "f8"), ("ay", "f8"),                                 # car-frame acceleration of the last step (load shift)
     ("steer", "f8"),                                            # steer angle (inner front wheel), rad (+ = left)
     ("wheel_spin", "f8", (4,)),                                 # rad/s, FR FL RR RL
     ("engine_rads", "f8"), ("gear", "i8"), ("shift_timer", "f8"),
@@ -153,7 +153,7 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
         front = w < 2
         share = p.front_weight if front else 1.0 - p.front_weight
         static_load = 0.5 * mass * GRAVITY * share
-        lat_transfer = mass * (car.ay - gy) * p.roll_center[w] / p.wheel_track[w] * share   # + ay loads the right wheels
+        lat_transfer = mass * (car.ay - gy) * p.roll_center[w] / p.wheel_track[w] * share  # + ay loads the right wheels
         side = -1.0 if p.wheel_y[w] > 0.0 else 1.0
         fz = static_load * weight_scale + 0.5 * (down_front if front else down_rear)
         fz += (-0.5 if front else 0.5) * long_transfer + side * lat_transfer

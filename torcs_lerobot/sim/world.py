@@ -166,9 +166,9 @@ def control_step(cars, params, inputs, plans, changes, sides, surface_friction: 
             car = cars[i]
             _wheel_surfaces(car, params[i], sides, surface_friction, half_width, track_arrays, friction, rolling)
             car_substep(car, params[i], inputs[i], friction, rolling, dt)
-            if _track_contact(car, params[i], sides, half_width, length, now, dt, damage_factor, track_arrays) > 0.0:
-                if i == 0:
-                    events[EV_WALL] = 1.0
+            touched = _track_contact(car, params[i], sides, half_width, length, now, dt, damage_factor, track_arrays)
+            if touched > 0.0 and i == 0:
+                events[EV_WALL] = 1.0
         for a in range(n):
             for b in range(a + 1, n):
                 if collide_cars(cars[a], params[a], cars[b], params[b], damage_factor) and a == 0:
