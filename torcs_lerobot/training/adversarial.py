@@ -102,7 +102,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         policy.train()
 
         # 2. Critic: expert pairs against pairs from the replay buffer's recent paths.
-        replay_obs, replay_actions, replay_latents = stack_paths(buffer.sample_paths(loop.buffer_sample, rng))
+        replay = buffer.sample_paths(loop.buffer_sample, rng)
+        replay_obs, replay_actions, replay_latents = stack_paths(replay)
         critic_info = {}
         for _ in range(loop.critic_steps_first if iteration == 0 else loop.critic_steps):
             rows = rng.integers(0, len(replay_actions), size=loop.critic_batch)
@@ -116,7 +117,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         # 3. Posterior: Q learns which code produced each replayed (s, a).
         posterior_loss = float("nan")
         if k:
-            prev = previous_latents_of(buffer.paths) if causal else None
+            prev = previous_latents_of(replay) if causal else None  # c_{t-1}, row for row with replay_*
             for _ in range(loop.posterior_steps):
                 rows = rng.integers(0, len(replay_actions), size=loop.posterior_batch)
                 batch = batch_of(take(replay_obs, rows), replay_actions[rows])
