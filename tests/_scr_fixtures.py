@@ -46,3 +46,19 @@ def process_alive(pid: int) -> bool:
         return False
     with open(f"/proc/{pid}/stat") as stat:
         return stat.read().split()[2] != "Z"
+
+
+def drive_until_shutdown(port: int, steps: int = 1000) -> None:
+    """Drive full throttle in first gear over SCR until the server ends the race with ***shutdown***
+    (fails the test if it has not within `steps` control steps)."""
+    import pytest
+
+    from torcs_lerobot.scr.client import ScrClient, ScrShutdown
+    from torcs_lerobot.sim import CarControl
+
+    client = ScrClient(port=port, timeout=10.0)
+    client.connect()
+    with pytest.raises(ScrShutdown):
+        for _ in range(steps):
+            client.step(CarControl(accel=1.0, gear=1))
+    client.close()

@@ -11,7 +11,7 @@ import time
 
 import numpy as np
 import pytest
-from _scr_fixtures import process_alive
+from _scr_fixtures import drive_until_shutdown, process_alive
 
 from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.experts import make_expert
@@ -142,8 +142,6 @@ def test_env_observes_torcs_frames():
 
 def test_race_end_in_gui_mode_sends_shutdown_and_exits():
     """TORCS's GUI would go on to its results menus and wait for a key: our robot ends the process."""
-    from torcs_lerobot.scr import ScrClient
-    from torcs_lerobot.scr.client import ScrShutdown
     from torcs_lerobot.sim import CarSpawn, Scenario
     from torcs_lerobot.torcs import TorcsInstance, race_for_scenario, race_track
     from torcs_lerobot.tracks import load_track
@@ -155,12 +153,7 @@ def test_race_end_in_gui_mode_sends_shutdown_and_exits():
     with TorcsInstance(camera=TorcsCamera()) as instance:
         instance.launch(race)
         pid = instance.pid
-        client = ScrClient(port=instance.port, timeout=10.0)
-        client.connect()
-        with pytest.raises(ScrShutdown):
-            for _ in range(1000):
-                client.step(CarControl(accel=1.0, gear=1))
-        client.close()
+        drive_until_shutdown(instance.port)
         deadline = time.monotonic() + 5.0
         while process_alive(pid) and time.monotonic() < deadline:
             time.sleep(0.05)

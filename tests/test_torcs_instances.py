@@ -9,7 +9,7 @@ import sys
 import time
 
 import pytest
-from _scr_fixtures import process_alive
+from _scr_fixtures import drive_until_shutdown, process_alive
 
 from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.scr import ScrClient
@@ -91,16 +91,10 @@ def test_killing_the_python_side_leaves_no_torcs_behind(tmp_path):
 
 
 def test_race_end_sends_shutdown():
-    from torcs_lerobot.scr.client import ScrShutdown
 
     track = load_track("tl-street")
     race = _race(Scenario(track="tl-street", ego=CarSpawn(s=track.length - 20.0, lateral=0.0, speed=0.0)))
     race.laps = 0  # the race ends when the ego crosses the start line
     with TorcsInstance() as instance:
         instance.launch(race)
-        client = ScrClient(port=instance.port, timeout=10.0)
-        client.connect()
-        with pytest.raises(ScrShutdown):
-            for _ in range(1000):
-                client.step(CarControl(accel=1.0, gear=1))
-        client.close()
+        drive_until_shutdown(instance.port)
