@@ -5,8 +5,9 @@ simulator doing the same driving, state only and with the 110x200 camera, at 50 
 per env step) and 10 Hz (5). The bare simulator: `Simulator.step` for each control step, reading
 the SCR sensors once per env step (what any user needs), and with the camera `CameraRenderer.render`
 once per env step. Both drive the same 500 control steps from the same reset (tl-street's straight,
-fixed action) in alternating rounds; the best round of each counts. Rates are per second of this
-process's CPU time (`time.process_time`), so other load on a shared machine does not skew them.
+fixed action) on the same simulator instance, in rounds that alternate which goes first; the best
+round of each counts. Rates are per second of this process's CPU time (`time.process_time`), so
+other load on a shared machine does not skew them.
 Targets: env >= 0.8x the bare simulator in all four settings.
 
 Vector: env steps/s of `make_vector_env(N)` (our workers, shared memory) and of gymnasium's
@@ -30,26 +31,30 @@ import torcs_lerobot  # noqa: F401  (registers the env)
 from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.envs.vector import make_vector_env
 from torcs_lerobot.render import CameraRenderer
-from torcs_lerobot.sim import CarControl, CarSpawn, Scenario, Simulator
-from torcs_lerobot.tracks import load_track
+from torcs_lerobot.sim import CarControl, CarSpawn, Scenario
 
 TARGETS = {"env_vs_bare_simulator": 0.8, "vector_vs_one_env_2_cores": 1.5}
 SCENARIO = Scenario(track="tl-street", ego=CarSpawn(10.0, 0.0, 20.0), name="bench: tl-street straight")
 ACTION = np.array([0.0, 0.2, 0.0], dtype=np.float32)
 CONTROL = CarControl(steer=0.0, accel=0.2, brake=0.0)
 CONTROL_STEPS = 500  # per round: 10 s of driving on the 800 m straight
-ROUNDS = 7
+ROUNDS = 10
 VECTOR_SECONDS = 1.5  # per loop and round
 VECTOR_ROUNDS = 3
 
 
-def _bare(control_steps_per_step: int, camera: bool) -> Callable[[], float]:
-    """CPU seconds for CONTROL_STEPS control steps of the bare simulator (+ camera), from a reset."""
-    track = load_track(SCENARIO.track)
-    sim = Simulator(track)
-    renderer = CameraRenderer(track, height=110, width=200) if camera else None
+def _loops(control_steps_per_step: int, camera: bool) -> tuple[Callable[[], float], Callable[[], float]]:
+    """(bare, env): CPU seconds for CONTROL_STEPS control steps from a reset, of the bare simulator
+    (+ camera) and of the env. The bare loop drives the env's own simulator: two instances of the
+    same simulator differ by up to 10 % in CPU time here (where their memory lies), which would
+    swamp the env's overhead."""
+    env = gym.make(ENV_ID, task="lap", observe_image=camera, render_mode=None,
+                   control_steps_per_step=control_steps_per_step)
+    env.reset(seed=0, options={"scenario": SCENARIO})
+    sim = env.unwrapped.backend.simulator
+    renderer = CameraRenderer(sim.track, height=110, width=200) if camera else None
 
-    def measure() -> float:
+    def bare() -> float:
         sim.reset(SCENARIO)
         started = time.process_time()
         for _ in range(CONTROL_STEPS // control_steps_per_step):
@@ -60,33 +65,26 @@ def _bare(control_steps_per_step: int, camera: bool) -> Callable[[], float]:
                 renderer.render(sim.car_poses(), sim.car_dims, 0)
         return time.process_time() - started
 
-    return measure
-
-
-def _env(control_steps_per_step: int, camera: bool) -> Callable[[], float]:
-    env = gym.make(ENV_ID, task="lap", observe_image=camera, render_mode=None,
-                   control_steps_per_step=control_steps_per_step)
-
-    def measure() -> float:
+    def stepped() -> float:
         env.reset(seed=0, options={"scenario": SCENARIO})
         started = time.process_time()
         for _ in range(CONTROL_STEPS // control_steps_per_step):
             env.step(ACTION)
         return time.process_time() - started
 
-    return measure
+    return bare, stepped
 
 
 def _overhead() -> dict:
     settings = {f"{hz}hz_{kind}": (50 // hz, kind == "camera") for hz in (50, 10) for kind in ("state_only", "camera")}
-    loops = {name: (_bare(*setting), _env(*setting)) for name, setting in settings.items()}
+    loops = {name: _loops(*setting) for name, setting in settings.items()}
     for bare, env in loops.values():  # warm-up: numba kernels loaded, caches filled
         bare(), env()
     best = {name: [float("inf"), float("inf")] for name in loops}
-    for _ in range(ROUNDS):
-        for name, (bare, env) in loops.items():
-            best[name][0] = min(best[name][0], bare())
-            best[name][1] = min(best[name][1], env())
+    for round_ in range(ROUNDS):
+        for name, pair in loops.items():
+            for which in ((0, 1) if round_ % 2 == 0 else (1, 0)):  # each goes first in every other round
+                best[name][which] = min(best[name][which], pair[which]())
     result = {}
     for name, (bare_s, env_s) in best.items():
         result[name] = {

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
+from torcs_lerobot.driving import merge_events
 from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
 from torcs_lerobot.sim import CarControl, Simulator
 from torcs_lerobot.tasks import make_scenario
@@ -55,3 +57,20 @@ def test_sensors_later_keeps_the_step_after_further_steps():
         sim.step(_control(step))
     eager = _eager_sensors(scenario)
     np.testing.assert_array_equal(later().astype(np.float32), eager[1])
+
+
+def test_hold_gives_the_last_steps_view_with_every_steps_events():
+    """`Backend.hold(control, n)` builds one view for n control steps: the one stepping n times gives."""
+    scenario = make_scenario("traffic", 2)
+    held, stepped = EmbeddedBackend(), EmbeddedBackend()
+    held.reset(scenario, 2)
+    stepped.reset(scenario, 2)
+    for step in range(40):
+        control = CarControl(steer=0.4 * np.sin(step / 3.0), accel=1.0)
+        view = held.hold(control, 5)
+        reference = [stepped.step(control) for _ in range(5)]
+        events = functools.reduce(merge_events, [v.events for v in reference])
+        assert view.events == events
+        assert view.time == reference[-1].time
+        np.testing.assert_array_equal(view.sensors, reference[-1].sensors)
+        np.testing.assert_array_equal(view.poses, reference[-1].poses)

@@ -25,7 +25,7 @@ import cv2
 import gymnasium as gym
 import numpy as np
 
-from torcs_lerobot.driving import CAR1_TRB1_DIMS, CONTROL_HZ, SCR_FIELD_SLICES, DrivingView, merge_events
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, CONTROL_HZ, SCR_FIELD_SLICES, DrivingView
 from torcs_lerobot.envs.backends import make_backend
 from torcs_lerobot.evaluation import judge_episode
 from torcs_lerobot.render import CameraRenderer
@@ -161,13 +161,7 @@ class TorcsEnv(gym.Env):
         brake = 0.0 if brake < 0.0 else 1.0 if brake > 1.0 else brake
         control = CarControl(steer, accel, brake)  # positional: the fields' order, a little cheaper per step
         start_raced = self._dist_raced
-        view = self.backend.step(control)
-        events = view.events
-        for _ in range(self.control_steps_per_step - 1):
-            view = self.backend.step(control)
-            events = merge_events(events, view.events)
-        view.events = events
-        self.view = view
+        self.view = view = self.backend.hold(control, self.control_steps_per_step)
         self._previous_actions = (steer, accel, brake, *self._previous_actions[:3])
         self._frame = None
         self._steps += 1

@@ -32,6 +32,7 @@ from torcs_lerobot.tracks import TrackGeometry, load_track
 
 MAX_SPAWN_SPEED = 100.0   # m/s; car1-trb1 tops out near 81 m/s
 POSE_FIELDS = ("x", "y", "z", "yaw")
+_POSE_WORDS = np.array([CAR_STATE.fields[name][1] // 8 for name in POSE_FIELDS])  # their 8-byte word in a record
 
 
 class Simulator:
@@ -93,6 +94,8 @@ class Simulator:
         # Plain structured arrays for the kernels (fast to pass); `state` is a recarray view for reading.
         self._state = np.zeros(self.n_cars, CAR_STATE)
         self._state_bytes = self._state.view(np.uint8)  # for snapshots: a byte copy is 5x faster than a record copy
+        # Every car's record as a row of 8-byte words (all fields are 8 bytes): poses are one fancy index.
+        self._state_words = self._state_bytes.view(np.float64).reshape(self.n_cars, CAR_STATE.itemsize // 8)
         self.state = self._state.view(np.recarray)
         self._params = np.repeat(self._car_record, self.n_cars)
         self._inputs = np.zeros(self.n_cars, CAR_INPUT)
@@ -202,10 +205,7 @@ class Simulator:
 
     def car_poses(self) -> np.ndarray:
         """(n_cars, 4): x, y, z, yaw of every car, world frame, ego first."""
-        poses = np.empty((self.n_cars, 4))
-        for column, name in enumerate(POSE_FIELDS):  # the plain structured array: ~10x faster than the recarray
-            poses[:, column] = self._state[name]
-        return poses
+        return self._state_words.take(_POSE_WORDS, axis=1)  # a C-ordered copy: ~20x cheaper than field by field
 
     def track_positions(self) -> np.ndarray:
         """(n_cars, 3): distance from start, lateral (+ left), speed along the car's axis (m/s)."""

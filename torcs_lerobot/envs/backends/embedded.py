@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from torcs_lerobot.driving import DrivingView, no_events
+from torcs_lerobot.driving import DrivingView, merge_events, no_events
 from torcs_lerobot.envs.backends.lazy import LazyView
 from torcs_lerobot.sim import CarControl, Scenario, Simulator, StepEvents
 from torcs_lerobot.tracks import TrackGeometry, load_track
@@ -32,10 +32,19 @@ class EmbeddedBackend:
         return self._view(no_events())
 
     def step(self, control: CarControl) -> DrivingView:
-        if self.simulator is None:
+        return self.hold(control, 1)
+
+    def hold(self, control: CarControl, steps: int) -> DrivingView:
+        """`steps` control steps of `control` as one view with their events merged; the steps in
+        between build no view (a 10 Hz env step reads only the last one)."""
+        sim = self.simulator
+        if sim is None:
             raise RuntimeError("call reset(scenario) before step()")
         self._freeze_last_view()
-        return self._view(self.simulator.step(control))
+        events = sim.step(control)
+        for _ in range(steps - 1):
+            events = merge_events(events, sim.step(control))
+        return self._view(events)
 
     def close(self) -> None:
         self._freeze_last_view()
@@ -50,8 +59,8 @@ class EmbeddedBackend:
 
     def _freeze_last_view(self) -> None:
         """Before the simulator moves on: a view nobody has read yet gets a snapshot of its step
-        (`Simulator.sensors_later`), so it still gives that step's sensors if read later. A 10 Hz
-        env step casts the rangefinders once instead of five times, a 50 Hz one copies nothing."""
+        (`Simulator.sensors_later`), so it still gives that step's sensors if read later; a view
+        whose sensors were read copies nothing."""
         view, self._last = self._last, None
         if view is not None and view.pending("sensors"):
             later = self.simulator.sensors_later()

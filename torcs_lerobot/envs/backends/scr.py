@@ -7,6 +7,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView
+from torcs_lerobot.envs.backends.base import hold_by_stepping
 from torcs_lerobot.envs.backends.lazy import LazyView
 from torcs_lerobot.scr import ScrClient
 from torcs_lerobot.sim import CarControl, Scenario, StepEvents
@@ -93,6 +94,9 @@ class ScrBackend:
         damage = _scalar(fields, "damage")
         damage_delta, self._damage = float(damage - self._damage), damage
         return self._view(fields, damage_delta)
+
+    def hold(self, control: CarControl, steps: int) -> DrivingView:
+        return hold_by_stepping(self.step, control, steps)
 
     def close(self) -> None:
         self.client.close()

@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from torcs_lerobot.driving import DrivingView
+from torcs_lerobot.envs.backends.base import hold_by_stepping
 from torcs_lerobot.envs.backends.scr import ScrBackend
 from torcs_lerobot.scr.client import ScrError, ScrShutdown
 from torcs_lerobot.sim import CarControl, Scenario
@@ -86,6 +87,9 @@ class TorcsBackend:
         view = self._checked(self._scr.step, control)
         self._steps += 1
         return self._with_frame(view)
+
+    def hold(self, control: CarControl, steps: int) -> DrivingView:
+        return hold_by_stepping(self.step, control, steps)
 
     def _with_frame(self, view: DrivingView) -> DrivingView:
         """Attach TORCS's frame of this state (lock-step: the robot waits for our reply meanwhile)."""
