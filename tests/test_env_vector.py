@@ -11,7 +11,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 
 from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.envs.torcs_env import TorcsEnv
-from torcs_lerobot.envs.vector import TorcsVectorEnv, make_vector_env
+from torcs_lerobot.envs.vector import TorcsVectorEnv, make_vector_env, merge_infos
 
 NUM_ENVS = 3
 SEED = 11
@@ -144,3 +144,23 @@ def test_bad_arguments_fail_before_any_worker_starts():
         make_vector_env(2, num_workers=3, task="lap")
     with pytest.raises(ValueError, match="unknown task"):
         make_vector_env(2, task="no_such_task")
+
+
+def test_batched_merge_matches_gymnasium():
+    """Infos merged key by key: exactly gymnasium's env-by-env `_add_info`, also with envs that gave
+    no info (a masked reset) or lack a key."""
+    rng = np.random.default_rng(3)
+
+    def info(i: int) -> dict:
+        record = {"dist_raced": float(rng.uniform()), "behaviour": int(i), "task": "pass", "failures": ["x"] * i,
+                  "state": {"poses": rng.uniform(size=(2, 4)), "events": {"off_track": bool(i % 2)}}}
+        if i % 3 == 0:
+            record["extra"] = np.float32(i)
+        return record
+
+    infos = [info(i) if i != 2 else None for i in range(6)]
+    want: dict = {}
+    for i, record in enumerate(infos):
+        if record is not None:
+            want = _GymnasiumMerge(len(infos))._add_info(want, record, i)
+    _assert_same_infos(merge_infos(infos), want)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import multiprocessing
+import multiprocessing.connection
 import os
 import traceback
 from multiprocessing.connection import Connection
@@ -108,7 +109,7 @@ class TorcsVectorEnv(VectorEnv):
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         for pipe, envs in zip(self._pipes, self._slices):
-            pipe.send(("step", actions[envs]))
+            pipe.send(("step", actions[envs].tolist()))  # a list pickles 10x faster than an array
         rewards = np.zeros(self.num_envs, dtype=np.float64)
         terminations = np.zeros(self.num_envs, dtype=np.bool_)
         truncations = np.zeros(self.num_envs, dtype=np.bool_)
@@ -166,33 +167,102 @@ class TorcsVectorEnv(VectorEnv):
     # -- helpers -------------------------------------------------------------------------------
     def _gather(self) -> list[Any]:
         """Every worker's answer to the command just sent; a worker's error is raised here."""
-        answers, errors = [], []
-        for index, pipe in enumerate(self._pipes):
-            try:
-                ok, payload = pipe.recv()
-            except EOFError:
-                ok, payload = False, "the worker process died (killed, or out of memory)"
-            if not ok:
-                envs = self._slices[index]
-                errors.append(f"worker {index} (envs {envs.start}..{envs.stop - 1}): {payload}")
-            answers.append(payload)
+        answers: list[Any] = [None] * len(self._pipes)
+        errors: list[tuple[int, str]] = []
+        waiting = dict(zip(self._pipes, range(len(self._pipes))))
+        while waiting:  # in the order they answer: the first answer is unpickled while others still step
+            for pipe in multiprocessing.connection.wait(list(waiting)):
+                index = waiting.pop(pipe)
+                try:
+                    ok, payload = pipe.recv()
+                except EOFError:
+                    ok, payload = False, "the worker process died (killed, or out of memory)"
+                if not ok:
+                    envs = self._slices[index]
+                    errors.append((index, f"worker {index} (envs {envs.start}..{envs.stop - 1}): {payload}"))
+                answers[index] = payload
         if errors:
             self.close()
-            raise RuntimeError("TorcsVectorEnv: " + "\n".join(errors))
+            raise RuntimeError("TorcsVectorEnv: " + "\n".join(error for _, error in sorted(errors)))
         return answers
 
     def _merge_infos(self, worker_infos: list[list[dict[str, Any] | None]]) -> dict[str, Any]:
         """The workers' per-env infos merged as gymnasium merges them (None: env not reset)."""
-        merged: dict[str, Any] = {}
-        for i, info in enumerate(info for infos in worker_infos for info in infos):
-            if info is not None:
-                merged = self._add_info(merged, info, i)
-        return merged
+        return merge_infos([info for infos in worker_infos for info in infos])
 
     def _read_observations(self) -> dict[str, np.ndarray]:
         if not self.copy:
             return self._observations
         return {key: value.copy() for key, value in self._observations.items()}
+
+
+def merge_infos(infos: list[dict[str, Any] | None]) -> dict[str, Any]:
+    """gymnasium's `VectorEnv._add_info` over `infos` (one per env, None: that env gave none), done
+    key by key instead of env by env: the same arrays, `_key` masks and key order (the first env's
+    value sets a key's dtype), in a fraction of the time."""
+    if all(info is not None for info in infos) and _same_keys(infos):
+        return _merge_alike(infos, np.full(len(infos), True))  # every step: all envs give the same keys
+    present = [(i, info) for i, info in enumerate(infos) if info is not None]
+    return _merge_present({}, present, len(infos))
+
+
+def _same_keys(infos: list[dict[str, Any]]) -> bool:
+    first = infos[0]
+    return all(info.keys() == first.keys() for info in infos) and all(
+        _same_keys([info[key] for info in infos]) for key, value in first.items() if isinstance(value, dict))
+
+
+def _merge_alike(infos: list[dict[str, Any]], every: np.ndarray) -> dict[str, Any]:
+    """`merge_infos` of infos with the same keys throughout: each key's batch in one call, and each
+    mask a copy of `every` (all True)."""
+    merged: dict[str, Any] = {}
+    for key, first in infos[0].items():
+        values = [info[key] for info in infos]
+        if isinstance(first, dict) and key != "final_obs":
+            merged[key] = _merge_alike(values, every)
+        else:
+            merged[key] = _full_batch(None if key == "final_obs" else first, values)
+        merged[f"_{key}"] = every.copy()
+    return merged
+
+
+def _merge_present(merged: dict[str, Any], infos: list[tuple[int, dict[str, Any]]], n: int) -> dict[str, Any]:
+    """`merge_infos` in general: (env index, info) of the envs that gave one, which may differ in keys."""
+    for key in dict.fromkeys(key for _, info in infos for key in info):  # first appearance order
+        present = [(i, info[key]) for i, info in infos if key in info]
+        first = present[0][1]
+        if key != "final_obs" and isinstance(first, dict):
+            merged[key] = _merge_present({}, present, n)
+        else:
+            array = np.full(n, None, dtype=object) if key == "final_obs" else _empty_batch(first, n)
+            for i, value in present:
+                array[i] = value
+            merged[key] = array
+        mask = merged[f"_{key}"] = np.zeros(n, dtype=np.bool_)
+        mask[[i for i, _ in present]] = True
+    return merged
+
+
+def _full_batch(first: Any, values: list[Any]) -> np.ndarray:
+    """What `_add_info` fills for a key every env has, built in one call (arrays: one (n, ...) array;
+    `first` None: an object array, as for `final_obs`)."""
+    if isinstance(first, np.ndarray):
+        return np.array(values, dtype=first.dtype)
+    if type(first) in (int, float, bool) or isinstance(first, np.number):
+        return np.array(values, dtype=type(first))
+    array = np.empty(len(values), dtype=object)
+    for i, value in enumerate(values):
+        array[i] = value  # one by one: a list value stays one object
+    return array
+
+
+def _empty_batch(value: Any, n: int) -> np.ndarray:
+    """The empty batch `_add_info` makes for a value of this type."""
+    if type(value) in (int, float, bool) or isinstance(value, np.number):
+        return np.zeros(n, dtype=type(value))
+    if isinstance(value, np.ndarray):
+        return np.zeros((n, *value.shape), dtype=value.dtype)
+    return np.full(n, fill_value=None, dtype=object)
 
 
 def _worker(pipe: Connection, mine: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any) -> None:
