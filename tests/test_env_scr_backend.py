@@ -6,8 +6,13 @@ import numpy as np
 import pytest
 from _scr_fixtures import free_udp_port, scr_server
 
+from torcs_lerobot.driving import SCR_FIELD_SLICES
+from torcs_lerobot.envs.backends.scr import sensor_vector
 from torcs_lerobot.envs.torcs_env import TorcsEnv
-from torcs_lerobot.sim import SCR_VECTOR_NAMES
+from torcs_lerobot.scr.codec import encode_fields, parse_fields, read_state
+from torcs_lerobot.sim import SCR_VECTOR_NAMES, CarControl, Simulator
+from torcs_lerobot.tasks import make_scenario
+from torcs_lerobot.tracks import load_track
 
 
 @pytest.fixture
@@ -52,3 +57,20 @@ def test_scr_backend_matches_embedded_sensors(scr_port):
     np.testing.assert_allclose(far["sensors"], near["sensors"], rtol=1e-4, atol=1e-3)
     remote.close()
     local.close()
+
+
+def test_sensor_vector_in_one_conversion_reads_as_field_by_field():
+    """The one-pass conversion of a received state gives what field-by-field parsing gives, and a
+    state with a short, a missing or a broken field takes the field-by-field path (zeros there)."""
+    sim = Simulator(load_track("tl-street"))
+    sim.reset(make_scenario("pass_left", 1))
+    sim.step(CarControl(accel=0.5))
+    fields = sim.sensors().as_message_fields()
+    message = encode_fields(fields)
+    np.testing.assert_array_equal(sensor_vector(read_state(message)), sensor_vector(parse_fields(message)))
+    odd = encode_fields({**fields, "track": fields["track"][:5], "wheelSpinVel": [1.0, 2.0, 3.0, 4.0, 5.0]})
+    odd = odd.replace(b"(focus", b"(fcs").replace(b"(rpm ", b"(rpm x")
+    vector = sensor_vector(read_state(odd))
+    np.testing.assert_array_equal(vector, sensor_vector(parse_fields(odd)))
+    assert vector[SCR_FIELD_SLICES["track"]][5:].tolist() == [0.0] * 14
+    assert vector[SCR_FIELD_SLICES["rpm"]].tolist() == [0.0]

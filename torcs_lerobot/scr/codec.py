@@ -126,6 +126,18 @@ class LazyFields(Mapping[str, list[float]]):
     def __contains__(self, name: object) -> bool:
         return isinstance(name, str) and self._value(name) is not None
 
+    def concatenated(self, layout: Sequence[tuple[str, int]]) -> list[float] | None:
+        """The values of the fields `layout` names, each of exactly its size, one after the other,
+        in one conversion (a full sensor vector costs a third of field by field); None when a field
+        is missing, of another size or does not parse, for the caller's field by field path."""
+        try:
+            tokens = [self._numbers[name].split() for name, _ in layout]
+            if any(len(values) != size for values, (_, size) in zip(tokens, layout)):
+                return None
+            return list(map(float, itertools.chain.from_iterable(tokens)))
+        except (KeyError, ValueError):
+            return None
+
     def __iter__(self) -> Iterator[str]:
         return (name for name in self._numbers if self._value(name) is not None)
 

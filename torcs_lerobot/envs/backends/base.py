@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Protocol
 
-from torcs_lerobot.driving import DrivingView, merge_events
+from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.sim import CarControl, Scenario
 from torcs_lerobot.tracks import TrackGeometry
 
@@ -25,13 +24,3 @@ class Backend(Protocol):
 
     def close(self) -> None: ...
 
-
-def hold_by_stepping(step: Callable[[CarControl], DrivingView], control: CarControl, steps: int) -> DrivingView:
-    """`Backend.hold` for backends whose every control step is a round trip anyway (SCR servers)."""
-    view = step(control)
-    events = view.events
-    for _ in range(steps - 1):
-        view = step(control)
-        events = merge_events(events, view.events)
-    view.events = events
-    return view

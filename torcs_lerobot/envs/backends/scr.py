@@ -6,10 +6,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView
-from torcs_lerobot.envs.backends.base import hold_by_stepping
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView, merge_events
 from torcs_lerobot.envs.backends.lazy import LazyView
 from torcs_lerobot.scr import ScrClient
+from torcs_lerobot.scr.codec import LazyFields
 from torcs_lerobot.sim import CarControl, Scenario, StepEvents
 from torcs_lerobot.sim.sensors import SNAKEOIL_ANGLES
 from torcs_lerobot.tracks import TrackGeometry, load_track
@@ -27,7 +27,10 @@ _FIELD_SIZES = [(name, where.stop - where.start) for name, where in SCR_FIELD_SL
 def sensor_vector(fields: Mapping[str, list[float]]) -> np.ndarray:
     """Flatten parsed SCR fields into the SCR_VECTOR_NAMES order; missing values read 0.
     One list, one array: a slice assignment per field cost more than the parsing."""
-    flat: list[float] = []
+    flat = fields.concatenated(_FIELD_SIZES) if isinstance(fields, LazyFields) else None
+    if flat is not None:
+        return np.array(flat, dtype=np.float32)
+    flat = []
     for name, size in _FIELD_SIZES:
         values = fields.get(name, ())
         flat += values[:size]
@@ -83,36 +86,41 @@ class ScrBackend:
         self._steps = 0
         self._race_start = fields["raceTime"][0] if "raceTime" in fields else None
         self._damage = _scalar(fields, "damage")
-        return self._view(fields, damage_delta=0.0)
+        return self._view(fields, self._events(fields))
 
     def step(self, control: CarControl) -> DrivingView:
         """One control step; `gear=None` is shifted by the client's automatic gearbox."""
+        return self.hold(control, 1)
+
+    def hold(self, control: CarControl, steps: int) -> DrivingView:
+        """`steps` control steps of `control`: the states in between give only their events."""
         if not self._connected:
             raise RuntimeError("call reset() before step(): the SCR client has not identified yet")
         fields = self.client.step(control)
         self._steps += 1
-        damage = _scalar(fields, "damage")
-        damage_delta, self._damage = float(damage - self._damage), damage
-        return self._view(fields, damage_delta)
-
-    def hold(self, control: CarControl, steps: int) -> DrivingView:
-        return hold_by_stepping(self.step, control, steps)
+        events = self._events(fields)
+        for _ in range(steps - 1):
+            fields = self.client.step(control)
+            self._steps += 1
+            events = merge_events(events, self._events(fields))
+        return self._view(fields, events)
 
     def close(self) -> None:
         self.client.close()
         self._connected = False
 
-    def _view(self, fields: Mapping[str, list[float]], damage_delta: float) -> DrivingView:
-        """Events now (a few fields); the sensor vector, poses and dims only if read (`LazyView`,
-        and the client converts only the fields read: `codec.read_state`)."""
+    def _events(self, fields: Mapping[str, list[float]]) -> StepEvents:
+        """What happened in the step that led to this state (a few fields; the damage since the last)."""
+        damage = _scalar(fields, "damage")
+        damage_delta, self._damage = float(damage - self._damage), damage
         hit = damage_delta > 0.0
         near_car = hit and bool(sensor_vector(fields)[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
-        events = StepEvents(
-            car_collision=near_car,
-            wall_collision=hit and not near_car,
-            damage_delta=damage_delta,
-            off_track=abs(float(_scalar(fields, "trackPos"))) > 1.0,
-        )
+        return StepEvents(car_collision=near_car, wall_collision=hit and not near_car, damage_delta=damage_delta,
+                          off_track=abs(float(_scalar(fields, "trackPos"))) > 1.0)
+
+    def _view(self, fields: Mapping[str, list[float]], events: StepEvents) -> DrivingView:
+        """The sensor vector, poses and dims only if read (`LazyView`, and the client converts only
+        the fields read: `codec.read_state`)."""
         track = self.track
         view = LazyView(track, lambda: sensor_vector(fields), lambda: poses_from_fields(fields, track), None,
                         self._elapsed(fields), events)

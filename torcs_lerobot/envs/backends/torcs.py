@@ -20,7 +20,6 @@ from collections.abc import Sequence
 from dataclasses import replace
 
 from torcs_lerobot.driving import DrivingView
-from torcs_lerobot.envs.backends.base import hold_by_stepping
 from torcs_lerobot.envs.backends.scr import ScrBackend
 from torcs_lerobot.scr.client import ScrError, ScrShutdown
 from torcs_lerobot.sim import CarControl, Scenario
@@ -82,14 +81,16 @@ class TorcsBackend:
         return self._with_frame(self._checked(self._scr.reset, scenario, seed))
 
     def step(self, control: CarControl) -> DrivingView:
-        if self._scr is None:
-            raise RuntimeError("call reset(scenario) before step()")
-        view = self._checked(self._scr.step, control)
-        self._steps += 1
-        return self._with_frame(view)
+        return self.hold(control, 1)
 
     def hold(self, control: CarControl, steps: int) -> DrivingView:
-        return hold_by_stepping(self.step, control, steps)
+        """As `ScrBackend.hold`; the frame buffer holds the newest frame, so the frames of the
+        steps in between, which nobody reads, are simply overwritten."""
+        if self._scr is None:
+            raise RuntimeError("call reset(scenario) before step()")
+        view = self._checked(self._scr.hold, control, steps)
+        self._steps += steps
+        return self._with_frame(view)
 
     def _with_frame(self, view: DrivingView) -> DrivingView:
         """Attach TORCS's frame of this state (lock-step: the robot waits for our reply meanwhile)."""
