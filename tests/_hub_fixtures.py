@@ -175,5 +175,6 @@ def write_tiny_dataset(root: Path, repo_id: str = "local/tiny", episodes: int = 
             store.add_frame(Frame(image, rng.standard_normal(10), rng.standard_normal(79),
                                   rng.uniform(0, 1, 3), 1, task).as_lerobot())
         store.save_episode({"task": task, "seed": index, "track": "tl-street", "label": 1})
+    store.close()
     write_card(root, repo_id)
     return root

@@ -24,7 +24,8 @@ import tempfile
 from pathlib import Path
 
 DATASET_TAG = "v3.0"  # LeRobot's CODEBASE_VERSION: what LeRobotDataset pulls by default
-LEFT_OUT = ["images/", "tmp*/", "*.tmp", ".staging/", "damaged/"]  # what no loader reads: temp and set-aside files
+# What no loader reads: temp and set-aside files.
+LEFT_OUT = ["images/", "tmp*/", "*.tmp", ".staging/", ".trash/", "damaged/"]
 POLICY_FILES = ("config.json", "model.safetensors")
 REPO_ID_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,95}/[A-Za-z0-9][A-Za-z0-9_.-]{0,95}")
 GIT_IDENTITY = ["-c", "user.name=torcs-hub", "-c", "user.email=torcs-hub@localhost"]

@@ -25,6 +25,8 @@ import json
 import os
 import re
 import shutil
+import threading
+import uuid
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +36,7 @@ STAGING = ".staging"  # the episode being written; published into the root once 
 EPISODE = "episode"  # in STAGING: LeRobot's one-episode dataset of the episode being recorded
 PUBLISH = "publish"  # in STAGING: that episode's files as they go into the root, ready to rename
 COMPLETE = "COMPLETE"  # in STAGING: PUBLISH is complete, so publish it
+TRASH = ".trash"  # published stagings, renamed here to be deleted in the background
 DAMAGED = "damaged"  # what repair() could not read, moved aside under its relative path
 # LeRobot's own per-frame columns: not features a dataset is created with.
 LEROBOT_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
@@ -49,7 +52,8 @@ def is_leftover_only(root: str | Path) -> bool:
     """A root holding no episode: what a recorder stopped before its first saved episode leaves."""
     root = Path(root)
     files = {path.relative_to(root).as_posix() for path in root.rglob("*") if path.is_file()}
-    return not has_dataset(root) and all(name.startswith(f"{STAGING}/") or name == RECORDING_INFO for name in files)
+    return not has_dataset(root) and all(name.startswith((f"{STAGING}/", f"{TRASH}/")) or name == RECORDING_INFO
+                                         for name in files)
 
 
 def read_episode_sidecar(root: str | Path) -> list[dict[str, Any]]:
@@ -82,6 +86,28 @@ def note_discarded(root: str | Path, seed: int, reason: str) -> None:
     write_recording_info(root, info)
 
 
+_deletions: list[threading.Thread] = []
+
+
+def _delete_later(root: Path, folder: Path) -> None:
+    """Move `folder` out of the way (one rename) and delete it in a background thread. Deleting is
+    slow on disks that discard freed blocks at once (about 10 ms per file here) and needs no GIL,
+    so the recorder goes on meanwhile; `wait_for_deletions` waits for them, `repair` removes what a
+    killed recorder left in TRASH."""
+    target = root / TRASH / uuid.uuid4().hex
+    target.parent.mkdir(exist_ok=True)
+    os.replace(folder, target)
+    # Not a daemon: the interpreter waits for it at exit, so no staging is left behind.
+    thread = threading.Thread(target=shutil.rmtree, args=(target,), kwargs={"ignore_errors": True})
+    thread.start()
+    _deletions.append(thread)
+
+
+def wait_for_deletions() -> None:
+    while _deletions:
+        _deletions.pop().join()
+
+
 def _write_atomically(path: Path, text: str) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_name(path.name + ".tmp")
@@ -100,7 +126,8 @@ def open_store(root: str | Path, repo_id: str, recording: dict[str, Any]) -> Epi
 
 
 class EpisodeStore:
-    """Appends episodes to a LeRobot dataset; each `save_episode` is published whole when it returns."""
+    """Appends episodes to a LeRobot dataset; each `save_episode` is published whole when it returns
+    (its staging files are deleted in the background; `close()` waits for that)."""
 
     def __init__(self, root: str | Path, repo_id: str, fps: int, features: dict,
                  repairs: list[str] | None = None) -> None:
@@ -153,7 +180,7 @@ class EpisodeStore:
         self._dataset = None
         index = _prepare(self.root, metadata)
         (self.root / STAGING / COMPLETE).touch()
-        publish(self.root)
+        publish(self.root, delete_later=True)
         return index
 
     def discard_episode(self) -> None:
@@ -168,6 +195,8 @@ class EpisodeStore:
             self._dataset.finalize()
             self._dataset = None
         shutil.rmtree(self.root / STAGING, ignore_errors=True)
+        wait_for_deletions()
+        shutil.rmtree(self.root / TRASH, ignore_errors=True)
 
 
 def _next_file(folder: Path, chunks_size: int) -> tuple[int, int]:
@@ -243,11 +272,12 @@ def _prepare(root: Path, metadata: dict[str, Any]) -> int:
     return index
 
 
-def publish(root: str | Path) -> None:
+def publish(root: str | Path, delete_later: bool = False) -> None:
     """Rename a complete staged episode's files into the root: data and video first, then the task
     list, the episode metadata, stats and sidecar, meta/info.json last. Each rename is atomic, and a
     loader reads the episodes info.json counts, so the root loads at every step; a kill in between
-    is finished by running this again (repair() does)."""
+    is finished by running this again (repair() does). Then the staging goes (`delete_later`: in
+    the background, see `_delete_later`)."""
     root = Path(root)
     staging, out = root / STAGING, root / STAGING / PUBLISH
 
@@ -259,7 +289,10 @@ def publish(root: str | Path) -> None:
     for relative in sorted(files, key=order):
         (root / relative).parent.mkdir(parents=True, exist_ok=True)
         os.replace(out / relative, root / relative)
-    shutil.rmtree(staging)
+    if delete_later:
+        _delete_later(root, staging)
+    else:
+        shutil.rmtree(staging)
 
 
 def repair(root: str | Path) -> list[str]:
@@ -273,6 +306,7 @@ def repair(root: str | Path) -> list[str]:
     elif staging.exists():
         shutil.rmtree(staging)
         fixes.append(f"removed {STAGING}/: the episode in progress when the recorder stopped (never saved)")
+    shutil.rmtree(root / TRASH, ignore_errors=True)  # stagings published before a kill: nothing to report
     for leftover in [*root.glob("tmp*"), root / "images"]:  # temp frames of an unsaved episode (LeRobot in place)
         if leftover.is_dir():
             shutil.rmtree(leftover)
