@@ -14,11 +14,13 @@ the schedule is torcs-train's default (InfoGAIL's official values, scaled down: 
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -26,23 +28,38 @@ WORK = ROOT / "outputs" / "bench_learning"
 RESULTS = Path(__file__).parent / "results"
 BIN = Path(sys.executable).parent
 IMAGE = (56, 100)
-TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 28))
+TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 15))  # wall budget of a training run
+MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0}  # runs with their own budget (500-frame rollouts)
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
-SMALL_NETS = (
-    "--policy.cnn_channels=[16,32,32,32]", "--policy.trunk_channels=32", "--policy.hidden_dims=[128,64]",
-    "--policy.critic_channels=[16,32,32]", "--policy.log_std_init=-2.0",
-)  # fmt: skip
-LOOP = ("--loop.iterations=200", "--loop.paths_per_iteration=10", "--loop.first_paths=10", "--loop.bc.steps=150",
-        "--loop.value_steps=10", "--loop.value_batch=64", "--loop.posterior_steps=20")  # fmt: skip
+# Demonstrations per setting: 40 (the official InfoGAIL code has 80 per task; 10, the default of
+# torcs-record, leaves BC crashing into the car ahead), 20 in traffic (InfoGAIL's Table 2).
+DEMO_EPISODES = {"traffic": 20, "mixed": 20}
+DEFAULT_DEMO_EPISODES = 40
+POLICY_NETS = ("--policy.cnn_channels=[16,32,32,32]", "--policy.trunk_channels=32", "--policy.hidden_dims=[128,64]")
+SMALL_NETS = (*POLICY_NETS, "--policy.critic_channels=[16,32,32]", "--policy.log_std_init=-3.0")
+BC_STEPS, BC_LR = 2000, 1e-3  # the BC initialisation of the adversarial runs, and the BC baseline
+
+
+def loop_args(paths: int = 10) -> tuple[str, ...]:
+    """The adversarial schedule: `paths` rollouts per iteration, until the run's wall budget."""
+    return ("--loop.iterations=400", f"--loop.paths_per_iteration={paths}", f"--loop.first_paths={paths}",
+            f"--loop.bc.steps={BC_STEPS}", f"--loop.bc.lr={BC_LR}",
+            "--loop.value_steps=10", "--loop.value_batch=64", "--loop.posterior_steps=20")  # fmt: skip
+
+
+LOOP = loop_args()
+TRAFFIC = (*SMALL_NETS, *loop_args(paths=4), "--env.max_frames=500")  # 500-frame rollouts: 4 per iteration
 # run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
 RUNS = {
+    # BC: torcs_bc through stock lerobot-train, the same network and steps as the BC initialisation
+    "bc_traffic": ("torcs_bc", "traffic", (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")),
     "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP),
     # the official code's turn reward: 1.2 + 0.2 D + log Q
     "infogail_turn": ("infogail", "turn", SMALL_NETS + LOOP + ("--loop.reward.survival_bonus=1.2",
                                                                 "--loop.reward.critic_weight=0.2")),
-    "gail_traffic": ("gail", "traffic", SMALL_NETS + LOOP + ("--env.max_frames=500",)),
-    "infogail_traffic": ("infogail", "traffic", SMALL_NETS + LOOP + ("--env.max_frames=500",)),
+    "gail_traffic": ("gail", "traffic", TRAFFIC),
+    "infogail_traffic": ("infogail", "traffic", TRAFFIC),
     "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + ("--env.max_frames=140",)),
     "ddpg_traffic": ("ddpg", "traffic", ("--env.max_frames=500", "--ddpg.steps=200000")),
     "ddpg_pass": ("ddpg", "pass", ("--ddpg.steps=200000", "--ddpg.log_every=2000")),
@@ -56,36 +73,57 @@ PAPER = {"infogail_pass": {"posterior_accuracy_expert_pairs": 0.819, "supervised
          "traffic_distance": {"bc": 701.83, "gail": 914.45, "infogail": 1226.68, "human": 1203.51}}  # fmt: skip
 
 
+# One torch thread per process: with two, OpenMP's spinning threads made a BC step 20x slower (1.2
+# against 26 steps/s) as soon as any other process ran on the 2 cores; runs also go two at a time.
+THREADS = {"OMP_NUM_THREADS": "1"}
+
+
 def _console(script: str, *args: str, log: Path) -> None:
     with log.open("a") as out:
-        subprocess.run([str(BIN / script), *map(str, args)], stdout=out, stderr=subprocess.STDOUT, check=True, cwd=ROOT)
+        subprocess.run([str(BIN / script), *map(str, args)], stdout=out, stderr=subprocess.STDOUT, check=True, cwd=ROOT,
+                       env=os.environ | THREADS)  # fmt: skip
 
 
 def demonstrations(family: str) -> list[Path]:
-    """The brief's 10 expert trajectories per setting, recorded once (training seeds from 0)."""
+    """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0)."""
     roots = []
     for task in DEMOS[family]:
         root = WORK / "datasets" / task
-        if not (root / "meta" / "info.json").exists():
+        episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
+        info = root / "meta" / "info.json"
+        if not info.exists() or json.loads(info.read_text())["total_episodes"] != episodes:
             shutil.rmtree(root, ignore_errors=True)
             root.parent.mkdir(parents=True, exist_ok=True)
-            _console("torcs-record", "--task", task, "--episodes", "10", "--image-size", f"{IMAGE[0]}x{IMAGE[1]}",
+            _console("torcs-record", "--task", task, "--episodes", str(episodes),
+                     "--image-size", f"{IMAGE[0]}x{IMAGE[1]}",
                      "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
         roots.append(root)
     return roots
 
 
-def train(name: str, seed: int, out: Path) -> None:
+def train(name: str, seed: int, out: Path) -> float:
+    """Train run `name` with training seed `seed` into `out`; returns the wall-clock minutes."""
     policy_type, family, extra = RUNS[name]
-    roots = ",".join(map(str, demonstrations(family)))
+    roots = demonstrations(family)
     out.parent.mkdir(parents=True, exist_ok=True)
+    start = time.monotonic()
+    if policy_type == "torcs_bc":
+        (root,) = roots  # lerobot-train reads one dataset (merge several with lerobot-edit-dataset)
+        _console("lerobot-train", "--policy.type=torcs_bc", "--policy.device=cpu", "--policy.push_to_hub=false",
+                 f"--dataset.repo_id=local/bench_{root.name}", f"--dataset.root={root}", "--dataset.video_backend=pyav",
+                 *extra, "--batch_size=64", "--env_eval_freq=0", "--save_freq=100000", "--num_workers=1",
+                 f"--seed={seed}", f"--output_dir={out}", log=out.with_suffix(".log"))  # fmt: skip
+        return (time.monotonic() - start) / 60
     _console("torcs-train", f"--policy.type={policy_type}", "--policy.device=cpu", "--policy.push_to_hub=false",
-             f"--dataset.root={roots}", f"--env.task={family}", f"--env.image_size=[{IMAGE[0]},{IMAGE[1]}]",
-             *extra, f"--seed={seed}", f"--time_limit_min={TIME_LIMIT_MIN}", "--save_freq=5", f"--output_dir={out}",
+             f"--dataset.root={','.join(map(str, roots))}", f"--env.task={family}",
+             f"--env.image_size=[{IMAGE[0]},{IMAGE[1]}]",
+             *extra, f"--seed={seed}", f"--time_limit_min={MINUTES.get(name, TIME_LIMIT_MIN)}", "--save_freq=5",
+             f"--output_dir={out}",
              log=out.with_suffix(".log"))  # fmt: skip
+    return (time.monotonic() - start) / 60
 
 
-def evaluate(name: str, out: Path) -> dict:
+def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     """torcs-eval of the run's last checkpoint; the numbers kept in learning.json."""
     _, family, _ = RUNS[name]
     frames = {"traffic": 500, "mixed": 140}.get(family, 60)
@@ -94,15 +132,17 @@ def evaluate(name: str, out: Path) -> dict:
              "--episodes=100", "--expert_episodes=20", f"--max_frames={frames}", f"--output_dir={eval_dir}",
              log=out.with_suffix(".eval.log"))  # fmt: skip
     report = json.loads((eval_dir / "eval.json").read_text())
-    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines() if line.strip()]
+    metrics = out / "metrics.jsonl"  # torcs-train's (lerobot-train writes none)
+    rows = [json.loads(line) for line in metrics.read_text().splitlines() if line.strip()] if metrics.exists() else []
+    last = rows[-1] if rows else {}
     plots = RESULTS / "learning" / out.name
     plots.mkdir(parents=True, exist_ok=True)
     for png in eval_dir.glob("*.png"):
         shutil.copy(png, plots / png.name)
     keep = ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame")
     return {
-        "training_minutes": rows[-1]["minutes"], "iterations": rows[-1]["iteration"],
-        "episodes_trained": rows[-1].get("episodes"), "last_training_row": rows[-1],
+        "training_minutes": minutes, "iterations": last.get("iteration"),
+        "episodes_trained": last.get("episodes"), "last_training_row": last,
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
         "per_code": {c: {k: v for k, v in s.items() if "histogram" not in k and "bin_edges" not in k}
                      for c, s in report["per_code"].items()},
@@ -121,21 +161,36 @@ def _verdicts(name: str, results: dict) -> dict:
     return out
 
 
+def _record(name: str, seed: str, result: dict | None = None) -> dict:
+    """Merge one run's result into results/learning.json under a file lock and return every run:
+    runs of the suite may go in parallel processes (two at a time on 2 cores), each keeping its
+    results as they land."""
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    with (RESULTS / ".learning.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        path = RESULTS / "learning.json"
+        document = json.loads(path.read_text()) if path.exists() else {}
+        runs = document.setdefault("runs", {})
+        if result is not None:
+            run = runs.setdefault(name, {"seeds": {}})
+            run.update({"type": RUNS[name][0], "task": RUNS[name][1], "args": list(RUNS[name][2])})
+            run["seeds"][seed] = result
+            run["targets"] = _verdicts(name, run["seeds"])
+            path.write_text(json.dumps(document, indent=2, default=float))
+        return runs
+
+
 def run() -> dict:
     wanted = os.environ.get("LEARNING_RUNS", "infogail_pass:1,infogail_pass:2,infogail_pass:3")
     eval_only = os.environ.get("LEARNING_EVAL_ONLY") == "1"
-    previous = RESULTS / "learning.json"
-    runs = json.loads(previous.read_text()).get("runs", {}) if previous.exists() else {}
     for item in wanted.split(","):
         name, seed = item.split(":")
         out = WORK / f"{name}_s{seed}"
+        minutes = _record(name, seed).get(name, {}).get("seeds", {}).get(seed, {}).get("training_minutes")
         if not eval_only:
             shutil.rmtree(out, ignore_errors=True)
-            train(name, int(seed), out)
-        runs.setdefault(name, {"type": RUNS[name][0], "task": RUNS[name][1], "args": list(RUNS[name][2]), "seeds": {}})
-        runs[name]["seeds"][seed] = evaluate(name, out)
-        runs[name]["targets"] = _verdicts(name, runs[name]["seeds"])
-        previous.write_text(json.dumps({"runs": runs}, indent=2, default=float))  # keep each result as it lands
-    return {"runs": runs, "paper": PAPER, "image_size": list(IMAGE), "time_limit_min": TIME_LIMIT_MIN,
-            "measured": "torcs-train (embedded backend, CPU), then torcs-eval on EVAL_SEEDS from 10000, "
-                        "100 episodes per code"}  # fmt: skip
+            minutes = train(name, int(seed), out)
+        _record(name, seed, evaluate(name, out, minutes))  # keep each result as it lands
+    return {"runs": _record("", ""), "paper": PAPER, "image_size": list(IMAGE), "time_limit_min": TIME_LIMIT_MIN,
+            "minutes_per_run": MINUTES, "measured": "torcs-train (embedded backend, CPU), then torcs-eval on "
+            "EVAL_SEEDS from 10000, 100 episodes per code"}  # fmt: skip

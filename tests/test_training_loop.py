@@ -19,7 +19,8 @@ TINY_LOOP = (
     "--env.num_envs=1", "--env.max_frames=6", f"--env.image_size=[{IMAGE_SIZE[0]},{IMAGE_SIZE[1]}]",
     "--loop.iterations=2", "--loop.first_paths=2", "--loop.paths_per_iteration=2", "--loop.critic_batch=8",
     "--loop.critic_steps_first=2", "--loop.critic_steps=2", "--loop.posterior_steps=2", "--loop.posterior_batch=8",
-    "--loop.value_steps=2", "--loop.bc.steps=2", "--loop.bc.batch_size=8", "--loop.ppo_epochs=1",
+    "--loop.value_steps=2", "--loop.bc.steps=2", "--loop.bc.batch_size=8", "--loop.bc.posterior_steps=2",
+    "--loop.ppo_epochs=1",
     "--loop.vae_steps=2", "--loop.vae_window=4", "--loop.vae_batch=2", "--save_freq=1",
 )  # fmt: skip
 LEROBOT_EVAL = (

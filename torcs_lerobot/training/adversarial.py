@@ -23,14 +23,16 @@ from torch.distributions import kl_divergence
 from tqdm import tqdm
 
 from torcs_lerobot.evaluation.policy_eval import best_assignment_accuracy
+from torcs_lerobot.training.bc_init import initialise_from_demonstrations
 from torcs_lerobot.training.buffer import Path as RolloutPath
 from torcs_lerobot.training.buffer import PathBuffer, stack_paths, take
 from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
 from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
-from torcs_lerobot.training.factory import Batcher, build_policy, load_matching_weights
+from torcs_lerobot.training.factory import Batcher, build_policy
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.metrics import MetricsLog, log_episodes
+from torcs_lerobot.training.optim import step
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import adversarial_reward, log_posterior
 from torcs_lerobot.training.rollout import collect_paths, make_vector_env, rollout_seeds
@@ -73,9 +75,10 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         state = load_loop_state(resume_from, optimizers)
         log.info("resumed from %s at iteration %d", resume_from, state["iteration"])
     else:
-        if causal:
+        if causal:  # the VAE pre-training is the decoder's (the actor's) initialisation
             pretrain_vae(policy, expert, batch_of, loop, rng)
-        initialise_from_demonstrations(policy, expert, batch_of, cfg, rng)
+        else:
+            initialise_from_demonstrations(policy, expert, batch_of, loop.bc, k, rng)
 
     # -- Envs and the streams of seeds and codes ----------------------------------------------------
     envs = make_vector_env(cfg.env.task, cfg.env.num_envs, backend=cfg.env.backend, vectorization=cfg.env.vectorization,
@@ -167,12 +170,6 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
 
 
 # -- the pieces the loop calls -----------------------------------------------------------------------
-def step(optimizer: torch.optim.Optimizer, loss: torch.Tensor) -> None:
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    optimizer.step()
-
-
 def code_stream(mode: str, k: int, start: int, rng: np.random.Generator):
     """Codes per episode: alternated 0, 1, 0, 1 ... (the official code) or drawn uniformly."""
     if mode == "alternate":
@@ -321,24 +318,6 @@ def demo_posterior_accuracy(policy, batch_of: Batcher, expert, rows: np.ndarray,
     batch = batch_of(take(expert.observations, rows), expert.actions[rows])
     predicted = policy.posterior_logits(batch, batch["action"]).argmax(-1).cpu().numpy()
     return best_assignment_accuracy(predicted, expert.labels[rows], k)
-
-
-def initialise_from_demonstrations(policy, expert, batch_of: Batcher, cfg: TorcsTrainConfig, rng) -> None:
-    """BC initialisation: a torcs_bc checkpoint's matching weights, or supervised steps on the spot
-    (policy.forward, the MSE with random codes of the official code)."""
-    bc = cfg.loop.bc
-    if bc.checkpoint:
-        copied = load_matching_weights(policy, bc.checkpoint)
-        log.info("BC initialisation: %d tensors from %s", copied, bc.checkpoint)
-        return
-    if bc.steps <= 0:
-        return
-    optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
-    policy.train()
-    for _ in tqdm(range(bc.steps), desc="BC initialisation", leave=False):
-        observations, actions = expert.sample(bc.batch_size, rng)
-        loss, _ = policy.forward(batch_of(observations, actions))
-        step(optimizer, loss)
 
 
 def pretrain_vae(policy, expert, batch_of: Batcher, loop, rng) -> None:

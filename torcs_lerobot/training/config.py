@@ -49,6 +49,11 @@ class BCInitConfig:
     steps: int = 300  # else: supervised steps on the demonstrations before the loop (0 = none)
     batch_size: int = 64
     lr: float = 1e-4
+    # Codes of a latent policy's BC steps: "random" (the official InfoGAIL code) or "inferred" per
+    # demonstration by hard EM, labels unseen (bc_init.py). causal_infogail uses its VAE pre-training.
+    codes: str = "inferred"
+    em_rounds: int = 5  # E-steps, spread evenly over `steps`
+    posterior_steps: int = 300  # then Q(c | s, a) on the inferred codes
 
 
 @dataclass
@@ -128,6 +133,8 @@ class TorcsTrainConfig:
             raise ValueError("give --dataset.root: the recorded demonstrations (comma-separated folders)")
         if self.loop.update not in ("trpo", "ppo"):
             raise ValueError(f"--loop.update={self.loop.update}: choose trpo or ppo")
+        if self.loop.bc.codes not in ("random", "inferred"):
+            raise ValueError(f"--loop.bc.codes={self.loop.bc.codes}: choose random or inferred")
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)

@@ -16,13 +16,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from torcs_lerobot.training.adversarial import step
 from torcs_lerobot.training.buffer import take
 from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
 from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_dataset_meta
 from torcs_lerobot.training.factory import Batcher, build_policy
 from torcs_lerobot.training.metrics import MetricsLog
+from torcs_lerobot.training.optim import step
 from torcs_lerobot.training.rollout import make_vector_env, policy_observations, rollout_seeds
 
 log = logging.getLogger(__name__)

@@ -111,8 +111,13 @@ class LatentActorMixin:
         """Supervised loss: MSE of the mean action against the demonstrated one, with random codes
         for latent types (the BC initialisation of the official InfoGAIL code)."""
         latent = self.sample_latent(len(batch[ACTION_KEY]))
-        mse = F.mse_loss(self.mean_action(batch, latent), batch[ACTION_KEY])
+        mse = self.imitation_error(batch, latent).mean() / ACTION_DIM
         return mse, {"mse": float(mse.detach())}
+
+    def imitation_error(self, batch: dict[str, Tensor], latent: Tensor | None) -> Tensor:
+        """(B,) squared error of the mean action under `latent` against the demonstrated action,
+        summed over the action's dimensions: the BC loss, and how well a code explains a frame."""
+        return (self.mean_action(batch, latent) - batch[ACTION_KEY]).pow(2).sum(dim=1)
 
     def act(self, batch: dict[str, Tensor], latent: Tensor | None) -> Tensor:
         """The action to drive: the mean (types with exploration noise override this)."""

@@ -1,0 +1,72 @@
+"""The BC initialisation with inferred codes: balanced assignment, k-means start, hard EM on real
+recorded pass_left + pass_right demonstrations (labels read only to check the result)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+import torch
+from _policy_fixtures import IMAGE_SIZE, pass_datasets  # noqa: F401
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.utils.import_utils import register_third_party_plugins
+
+from torcs_lerobot.training.bc_init import balanced_assignment, fit_latent_bc, kmeans_codes
+from torcs_lerobot.training.config import BCInitConfig
+from torcs_lerobot.training.expert import load_expert_data
+from torcs_lerobot.training.factory import Batcher, build_policy
+
+
+def test_balanced_assignment_is_the_cheapest_with_equal_counts():
+    cost = np.array([[0.0, 5.0], [0.0, 4.0], [0.0, 1.0], [3.0, 0.0]])
+    codes = balanced_assignment(cost)
+    assert np.bincount(codes, minlength=2).tolist() == [2, 2]
+    best = min(
+        (c for c in itertools.product(range(2), repeat=4) if sum(c) == 2),
+        key=lambda c: cost[np.arange(4), list(c)].sum(),
+    )
+    assert codes.tolist() == list(best) == [0, 0, 1, 1]
+
+
+def test_balanced_assignment_rounds_up_for_uneven_counts():
+    codes = balanced_assignment(np.zeros((5, 2)))
+    assert sorted(np.bincount(codes, minlength=2).tolist()) == [2, 3]
+
+
+@pytest.fixture(scope="module")
+def expert(pass_datasets):  # noqa: F811
+    return load_expert_data(f"{pass_datasets['pass_left']},{pass_datasets['pass_right']}")
+
+
+def _same_partition(codes: np.ndarray, labels: np.ndarray) -> bool:
+    return bool(np.all(codes == labels) or np.all(codes != labels))
+
+
+def test_kmeans_start_separates_the_pass_sides(expert):
+    episodes = np.unique(expert.episode_index)
+    labels = np.array([expert.labels[expert.episode_index == e][0] for e in episodes])
+    for seed in range(3):
+        assert _same_partition(kmeans_codes(expert, episodes, 2, np.random.default_rng(seed)), labels)
+
+
+def test_latent_bc_gives_each_episode_one_code_and_uses_the_code(expert):
+    register_third_party_plugins()
+    config = PreTrainedConfig.get_choice_class("infogail")(
+        device="cpu", push_to_hub=False, cnn_channels=(4, 4, 4, 4), trunk_channels=4, hidden_dims=(16,),
+        critic_channels=(4, 4), critic_image_size=(16, 16), critic_hidden_dims=(8,),
+    )  # fmt: skip
+    policy, preprocessor, _ = build_policy(config, expert.meta, expert.stats, None)
+    batch_of = Batcher(preprocessor, torch.device("cpu"))
+    bc = BCInitConfig(steps=60, batch_size=16, lr=1e-3, em_rounds=2, posterior_steps=5)
+    codes = fit_latent_bc(policy, expert, batch_of, bc, 2, np.random.default_rng(0))
+    assert codes.shape == expert.labels.shape
+    for episode in np.unique(expert.episode_index):
+        assert len(set(codes[expert.episode_index == episode])) == 1
+    assert _same_partition(codes, expert.labels)
+    # the two codes drive differently on the same frames: the code is an input the policy uses
+    batch = batch_of({key: value[:32] for key, value in expert.observations.items()}, expert.actions[:32])
+    with torch.no_grad():
+        left, right = (policy.mean_action(batch, torch.eye(2)[[c] * 32]) for c in (0, 1))
+    assert not torch.allclose(left, right)
+    assert IMAGE_SIZE == tuple(expert.observations["observation.image"].shape[-2:])

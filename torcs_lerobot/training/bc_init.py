@@ -1,0 +1,151 @@
+"""BC initialisation of the adversarial policies: from a torcs_bc checkpoint, or on the spot.
+
+On the spot a latent policy either takes random codes (the official InfoGAIL code) or codes
+inferred per demonstration (`--loop.bc.codes=inferred`, labels unseen). Behaviour cloning with
+random codes learns the mean of the demonstrated modes: on pass_left + pass_right demonstrations
+that mean drives straight into the car ahead, and the adversarial loop then has to find both
+modes from a policy that crashes on every rollout. Inferred, the code of each demonstration is a
+hidden variable fitted by hard EM, the way a mixture of experts is:
+
+    assign each demonstration episode a code (balanced k-means on its action sequence)
+    repeat: M-step  BC steps on (s, a) with the code of the frame's episode
+            E-step  give each episode the code under which the policy explains its actions best,
+                    every code used equally often (InfoGAIL's uniform prior p(c))
+
+then the posterior Q(c | s, a) is fitted to the same codes, so that the information term of the
+reward means something from the first iteration. This is the clustering step that Directed-InfoGAIL
+(Sharma et al. 2019) does with its VAE pre-training, with InfoGAIL's one code per episode. The
+datasets' `latent_label` is never read.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import torch
+from scipy.optimize import linear_sum_assignment
+from tqdm import tqdm
+
+from torcs_lerobot.training.buffer import take
+from torcs_lerobot.training.expert import ExpertData
+from torcs_lerobot.training.factory import Batcher, load_matching_weights
+from torcs_lerobot.training.optim import step
+
+log = logging.getLogger(__name__)
+CHUNK = 256  # frames per forward pass in the E-step
+MIN_GAIN = 0.02  # relative drop of the summed action error an E-step must bring to move any code
+
+
+def initialise_from_demonstrations(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng) -> None:
+    """A torcs_bc checkpoint's matching weights, else `bc.steps` supervised steps: with random codes
+    (policy.forward, the MSE of the official code) or, for a latent policy, codes inferred by EM."""
+    if bc.checkpoint:
+        copied = load_matching_weights(policy, bc.checkpoint)
+        log.info("BC initialisation: %d tensors from %s", copied, bc.checkpoint)
+        return
+    if bc.steps <= 0:
+        return
+    if k and bc.codes == "inferred":
+        fit_latent_bc(policy, expert, batch_of, bc, k, rng)
+        return
+    optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
+    policy.train()
+    for _ in tqdm(range(bc.steps), desc="BC initialisation", leave=False):
+        observations, actions = expert.sample(bc.batch_size, rng)
+        step(optimizer, policy.forward(batch_of(observations, actions))[0])
+
+
+def kmeans_codes(expert: ExpertData, episodes: np.ndarray, k: int, rng: np.random.Generator, rounds: int = 20):
+    """(E,) balanced k-means of the episodes' action sequences (cut to the shortest, each action
+    dimension scaled by its spread): the starting point of EM. From random codes the M-step learns a
+    policy that ignores the code, and EM never leaves that symmetric point. Lloyd's iterations are
+    written here (a few lines) because the assignment must stay balanced."""
+    sequences = [expert.actions[expert.episode_index == episode] for episode in episodes]
+    length = min(map(len, sequences))
+    features = np.stack([sequence[:length] / (expert.actions.std(axis=0) + 1e-6) for sequence in sequences])
+    features = features.reshape(len(episodes), -1)
+    codes = balanced_assignment(rng.random((len(episodes), k)))
+    for _ in range(rounds):
+        centres = np.stack([features[codes == code].mean(axis=0) for code in range(k)])
+        new_codes = balanced_assignment(((features[:, None] - centres[None]) ** 2).sum(axis=2))
+        if np.array_equal(new_codes, codes):
+            break
+        codes = new_codes
+    return codes
+
+
+def balanced_assignment(cost: np.ndarray) -> np.ndarray:
+    """(E,) code per episode minimising the summed cost (E, K), each code given to E/K episodes
+    (rounded up): a linear assignment onto K blocks of slots."""
+    n_episodes, k = cost.shape
+    slots = -(-n_episodes // k)
+    rows, columns = linear_sum_assignment(np.repeat(cost, slots, axis=1))
+    codes = np.empty(n_episodes, dtype=np.int64)
+    codes[rows] = columns // slots
+    return codes
+
+
+@torch.no_grad()
+def episode_costs(policy, expert: ExpertData, batch_of: Batcher, episodes: np.ndarray, k: int) -> np.ndarray:
+    """(E, K) summed squared action error of every demonstration episode under every code."""
+    frame_costs = np.zeros((len(expert), k))
+    for start in range(0, len(expert), CHUNK):
+        rows = np.arange(start, min(start + CHUNK, len(expert)))
+        batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+        for code in range(k):
+            latent = torch.zeros(len(rows), k, device=batch_of.device)
+            latent[:, code] = 1.0
+            frame_costs[rows, code] = policy.imitation_error(batch, latent).cpu().numpy()
+    return np.stack([frame_costs[expert.episode_index == episode].sum(axis=0) for episode in episodes])
+
+
+def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Hard-EM BC of `policy` over `bc.em_rounds` rounds of `bc.steps` in all, then `bc.posterior_steps`
+    of the posterior on the inferred codes. Returns the (N,) inferred code of every demonstration frame."""
+    episodes = np.unique(expert.episode_index)
+    episode_code = kmeans_codes(expert, episodes, k, rng)
+    position = {episode: i for i, episode in enumerate(episodes)}
+    frame_episode = np.array([position[e] for e in expert.episode_index])
+    optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
+    steps_per_round = max(1, bc.steps // bc.em_rounds)
+    bar = tqdm(total=steps_per_round * bc.em_rounds, desc="BC initialisation (codes by EM)", leave=False)
+    for em_round in range(bc.em_rounds):
+        policy.train()
+        for _ in range(steps_per_round):
+            rows = rng.integers(0, len(expert), size=bc.batch_size)
+            batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+            latent = torch.nn.functional.one_hot(torch.as_tensor(episode_code[frame_episode[rows]]), k).float()
+            loss = policy.imitation_error(batch, latent.to(batch_of.device)).mean()
+            step(optimizer, loss)
+            bar.update()
+        policy.eval()
+        costs = episode_costs(policy, expert, batch_of, episodes, k)
+        new_code = balanced_assignment(costs)
+        rows = np.arange(len(episodes))
+        # Move only when the new codes explain the demonstrations clearly better: while the policy
+        # still ignores its code the costs tie, and their noise would scramble the k-means start.
+        better = costs[rows, new_code].sum() < (1 - MIN_GAIN) * costs[rows, episode_code].sum()
+        changed = int((new_code != episode_code).sum()) if better else 0
+        episode_code = new_code if better else episode_code
+        bc_loss = float(loss.detach())
+        bar.set_postfix(loss=f"{bc_loss:.4f}", moved=changed)
+        log.info("BC EM round %d: loss %.4f, %d of %d episodes changed code", em_round + 1, bc_loss, changed,
+                 len(episodes))  # fmt: skip
+    bar.close()
+    frame_codes = episode_code[frame_episode]
+    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng)
+    return frame_codes
+
+
+def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, rng) -> None:
+    """Cross-entropy steps of Q(c | s, a) on the demonstrations with their inferred codes."""
+    if bc.posterior_steps <= 0:
+        return
+    optimizer = torch.optim.Adam(policy.posterior_parameters(), lr=policy.config.posterior_lr)
+    policy.train()
+    for _ in tqdm(range(bc.posterior_steps), desc="posterior on the inferred codes", leave=False):
+        rows = rng.integers(0, len(expert), size=bc.batch_size)
+        batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+        latent = torch.nn.functional.one_hot(torch.as_tensor(frame_codes[rows]), k).float().to(batch_of.device)
+        step(optimizer, policy.posterior_loss(batch, batch["action"], latent))
