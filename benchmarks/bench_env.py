@@ -127,7 +127,7 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]
     loops: dict[str, tuple[object, Callable[[], tuple[float, float]]]] = {
         "one_env": (single, stepping(single_step, 1))
     }
-    for num_envs in (2, 4, 8):
+    for num_envs in (2, 4, 8, 16):
         ours = make_vector_env(num_envs, num_workers=min(2, num_envs), **kwargs)
         ours.reset(seed=0)
         actions = np.tile(ACTION, (num_envs, 1))
