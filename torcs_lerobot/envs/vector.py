@@ -206,7 +206,10 @@ def merge_infos(infos: list[dict[str, Any] | None]) -> dict[str, Any]:
     return _merge_present({}, present, len(infos))
 
 
-def _same_keys(infos: list[dict[str, Any]]) -> bool:
+def _same_keys(infos: list[Any]) -> bool:
+    """Whether `infos` are dicts with the same keys, down every nested dict."""
+    if not all(isinstance(info, dict) for info in infos):
+        return False
     first = infos[0]
     return all(info.keys() == first.keys() for info in infos) and all(
         _same_keys([info[key] for info in infos]) for key, value in first.items() if isinstance(value, dict))
