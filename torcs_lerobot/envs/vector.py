@@ -8,9 +8,10 @@ into shared memory, only rewards, flags and infos pickled over the pipe. The onl
 its policy forward over all envs between two steps.
 
 It behaves as gymnasium 1.x's vector envs do: next-step autoreset (the step after a terminal one
-resets that env, returns its reset observation, reward 0 and the reset info), infos merged with
-`VectorEnv._add_info` (so `info["state"]` of every env crosses the processes, with its `_state`
-mask), reset seeds `seed + i`, `call` / `get_attr` / `set_attr`. Workers are started with `spawn`
+resets that env, returns its reset observation, reward 0 and the reset info), infos merged as
+`VectorEnv._add_info` merges them (`merge_infos`: the same result key by key, since env by env it
+cost more per step than an env's own Python; `info["state"]` of every env crosses the processes,
+with its `_state` mask), reset seeds `seed + i`, `call` / `get_attr` / `set_attr`. Workers are started with `spawn`
 (safe with threads and numba), and `close()` ends them all.
 """
 
