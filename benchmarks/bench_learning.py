@@ -49,18 +49,22 @@ def loop_args(paths: int = 10) -> tuple[str, ...]:
 
 
 LOOP = loop_args()
+BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
 TRAFFIC = (*SMALL_NETS, *loop_args(paths=4), "--env.max_frames=500")  # 500-frame rollouts: 4 per iteration
 # run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
 RUNS = {
     # BC: torcs_bc through stock lerobot-train, the same network and steps as the BC initialisation
-    "bc_traffic": ("torcs_bc", "traffic", (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")),
+    "bc_traffic": ("torcs_bc", "traffic", BC),
+    "bc_mixed": ("torcs_bc", "mixed", BC),
     "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP),
     # the official code's turn reward: 1.2 + 0.2 D + log Q
     "infogail_turn": ("infogail", "turn", SMALL_NETS + LOOP + ("--loop.reward.survival_bonus=1.2",
                                                                 "--loop.reward.critic_weight=0.2")),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
-    "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + ("--env.max_frames=140",)),
+    # the VAE pre-training (Directed-InfoGAIL's) is the causal model's initialisation, annealed over its steps
+    "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + (
+        "--env.max_frames=140", "--loop.vae_steps=1500", "--policy.gumbel_anneal_steps=1500")),
     "ddpg_traffic": ("ddpg", "traffic", ("--env.max_frames=500", "--ddpg.steps=200000")),
     "ddpg_pass": ("ddpg", "pass", ("--ddpg.steps=200000", "--ddpg.log_every=2000")),
 }  # fmt: skip
@@ -110,8 +114,9 @@ def train(name: str, seed: int, out: Path) -> float:
     if policy_type == "torcs_bc":
         (root,) = roots  # lerobot-train reads one dataset (merge several with lerobot-edit-dataset)
         _console("lerobot-train", "--policy.type=torcs_bc", "--policy.device=cpu", "--policy.push_to_hub=false",
-                 f"--dataset.repo_id=local/bench_{root.name}", f"--dataset.root={root}", "--dataset.video_backend=pyav",
-                 *extra, "--batch_size=64", "--env_eval_freq=0", "--save_freq=100000", "--num_workers=1",
+                 f"--dataset.repo_id=local/bench_{root.name}", f"--dataset.root={root}",
+                 "--dataset.video_backend=torchcodec",
+                 *extra, "--batch_size=64", "--env_eval_freq=0", "--save_freq=100000", "--num_workers=2",
                  f"--seed={seed}", f"--output_dir={out}", log=out.with_suffix(".log"))  # fmt: skip
         return (time.monotonic() - start) / 60
     _console("torcs-train", f"--policy.type={policy_type}", "--policy.device=cpu", "--policy.push_to_hub=false",

@@ -69,4 +69,4 @@ def test_latent_bc_gives_each_episode_one_code_and_uses_the_code(expert):
     with torch.no_grad():
         left, right = (policy.mean_action(batch, torch.eye(2)[[c] * 32]) for c in (0, 1))
     assert not torch.allclose(left, right)
-    assert IMAGE_SIZE == tuple(expert.observations["observation.image"].shape[-2:])
+    assert tuple(expert.observations["observation.image"].shape[-2:]) == IMAGE_SIZE
