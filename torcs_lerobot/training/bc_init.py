@@ -24,6 +24,7 @@ import logging
 
 import numpy as np
 import torch
+from lerobot_policy_torcs.common.actor import one_hot
 from scipy.optimize import linear_sum_assignment
 from tqdm import tqdm
 
@@ -63,7 +64,8 @@ def kmeans_codes(expert: ExpertData, episodes: np.ndarray, k: int, rng: np.rando
     written here (a few lines) because the assignment must stay balanced."""
     sequences = [expert.actions[expert.episode_index == episode] for episode in episodes]
     length = min(map(len, sequences))
-    features = np.stack([sequence[:length] / (expert.actions.std(axis=0) + 1e-6) for sequence in sequences])
+    spread = expert.actions.std(axis=0) + 1e-6
+    features = np.stack([sequence[:length] / spread for sequence in sequences])
     features = features.reshape(len(episodes), -1)
     codes = balanced_assignment(rng.random((len(episodes), k)))
     for _ in range(rounds):
@@ -94,8 +96,7 @@ def episode_costs(policy, expert: ExpertData, batch_of: Batcher, episodes: np.nd
         rows = np.arange(start, min(start + CHUNK, len(expert)))
         batch = batch_of(take(expert.observations, rows), expert.actions[rows])
         for code in range(k):
-            latent = torch.zeros(len(rows), k, device=batch_of.device)
-            latent[:, code] = 1.0
+            latent = one_hot(torch.full((len(rows),), code, device=batch_of.device), k)
             frame_costs[rows, code] = policy.imitation_error(batch, latent).cpu().numpy()
     return np.stack([frame_costs[expert.episode_index == episode].sum(axis=0) for episode in episodes])
 
@@ -103,10 +104,8 @@ def episode_costs(policy, expert: ExpertData, batch_of: Batcher, episodes: np.nd
 def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng: np.random.Generator) -> np.ndarray:
     """Hard-EM BC of `policy` over `bc.em_rounds` rounds of `bc.steps` in all, then `bc.posterior_steps`
     of the posterior on the inferred codes. Returns the (N,) inferred code of every demonstration frame."""
-    episodes = np.unique(expert.episode_index)
+    episodes, frame_episode = np.unique(expert.episode_index, return_inverse=True)
     episode_code = kmeans_codes(expert, episodes, k, rng)
-    position = {episode: i for i, episode in enumerate(episodes)}
-    frame_episode = np.array([position[e] for e in expert.episode_index])
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
     steps_per_round = max(1, bc.steps // bc.em_rounds)
     bar = tqdm(total=steps_per_round * bc.em_rounds, desc="BC initialisation (codes by EM)", leave=False)
@@ -115,17 +114,17 @@ def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng
         for _ in range(steps_per_round):
             rows = rng.integers(0, len(expert), size=bc.batch_size)
             batch = batch_of(take(expert.observations, rows), expert.actions[rows])
-            latent = torch.nn.functional.one_hot(torch.as_tensor(episode_code[frame_episode[rows]]), k).float()
-            loss = policy.imitation_error(batch, latent.to(batch_of.device)).mean()
+            latent = one_hot(torch.as_tensor(episode_code[frame_episode[rows]], device=batch_of.device), k)
+            loss = policy.imitation_error(batch, latent).mean()
             step(optimizer, loss)
             bar.update()
         policy.eval()
         costs = episode_costs(policy, expert, batch_of, episodes, k)
         new_code = balanced_assignment(costs)
-        rows = np.arange(len(episodes))
+        each = np.arange(len(episodes))
         # Move only when the new codes explain the demonstrations clearly better: while the policy
         # still ignores its code the costs tie, and their noise would scramble the k-means start.
-        better = costs[rows, new_code].sum() < (1 - MIN_GAIN) * costs[rows, episode_code].sum()
+        better = costs[each, new_code].sum() < (1 - MIN_GAIN) * costs[each, episode_code].sum()
         changed = int((new_code != episode_code).sum()) if better else 0
         episode_code = new_code if better else episode_code
         bc_loss = float(loss.detach())
@@ -147,5 +146,5 @@ def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np
     for _ in tqdm(range(bc.posterior_steps), desc="posterior on the inferred codes", leave=False):
         rows = rng.integers(0, len(expert), size=bc.batch_size)
         batch = batch_of(take(expert.observations, rows), expert.actions[rows])
-        latent = torch.nn.functional.one_hot(torch.as_tensor(frame_codes[rows]), k).float().to(batch_of.device)
+        latent = one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
         step(optimizer, policy.posterior_loss(batch, batch["action"], latent))
