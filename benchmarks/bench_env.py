@@ -10,7 +10,8 @@ round of each counts. Rates are per second of this process's CPU time (`time.pro
 other load on a shared machine does not skew them.
 Targets: env >= 0.8x the bare simulator in all four settings.
 
-Vector: env steps/s of `make_vector_env(N)` (our workers, shared memory) and of gymnasium's
+Vector: env steps/s of `make_vector_env(N)` (one share of envs per core: the caller's and a
+worker's, shared memory; and, for comparison, 2 workers with an idle caller) and of gymnasium's
 `AsyncVectorEnv` against one env in one process, all at 10 Hz with the camera, fixed action,
 autoreset; measured in alternating rounds, best of each. Target: N envs >= 1.5x one env on 2 cores.
 Parallel speed-up needs idle cores, so the CPU time per env step of each loop (all its processes,
@@ -128,10 +129,12 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]
         "one_env": (single, stepping(single_step, 1))
     }
     for num_envs in (2, 4, 8, 16):
-        ours = make_vector_env(num_envs, num_workers=min(2, num_envs), **kwargs)
-        ours.reset(seed=0)
-        actions = np.tile(ACTION, (num_envs, 1))
-        loops[f"ours_{num_envs}_envs_2_workers"] = (ours, stepping(lambda e=ours, a=actions: e.step(a), num_envs))
+        for name, options in (("caller_and_1_worker", {"num_workers": 1}),
+                              ("2_workers", {"num_workers": 2, "step_in_caller": False})):  # fmt: skip
+            ours = make_vector_env(num_envs, **options, **kwargs)
+            ours.reset(seed=0)
+            actions = np.tile(ACTION, (num_envs, 1))
+            loops[f"ours_{num_envs}_envs_{name}"] = (ours, stepping(lambda e=ours, a=actions: e.step(a), num_envs))
     async_envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"},
                               **kwargs)
     async_envs.reset(seed=0)

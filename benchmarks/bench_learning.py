@@ -49,6 +49,9 @@ def loop_args(paths: int = 10) -> tuple[str, ...]:
 
 
 LOOP = loop_args()
+# pass and turn: Q fitted to the demonstrations' inferred codes only. Fitted to the rollouts' codes as
+# well, it followed a collapse (training seed 3: both codes passed right, Q on demonstrations 0.92).
+DEMO_Q = ("--loop.posterior_rollout_weight=0",)
 BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
 TRAFFIC = (*SMALL_NETS, *loop_args(paths=4), "--env.max_frames=500")  # 500-frame rollouts: 4 per iteration
 # run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
@@ -56,15 +59,19 @@ RUNS = {
     # BC: torcs_bc through stock lerobot-train, the same network and steps as the BC initialisation
     "bc_traffic": ("torcs_bc", "traffic", BC),
     "bc_mixed": ("torcs_bc", "mixed", BC),
-    "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP),
-    # the official code's turn reward: 1.2 + 0.2 D + log Q
-    "infogail_turn": ("infogail", "turn", SMALL_NETS + LOOP + ("--loop.reward.survival_bonus=1.2",
-                                                                "--loop.reward.critic_weight=0.2")),
+    "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP + DEMO_Q),
+    # the official code's turn reward: 1.2 + 0.2 D + log Q; codes that mean the same lane in left- and
+    # right-hand corners (the mirrored k-means start, bc_init.py)
+    "infogail_turn": ("infogail", "turn", SMALL_NETS + LOOP + DEMO_Q + (
+        "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored")),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
-    # the VAE pre-training (Directed-InfoGAIL's) is the causal model's initialisation, annealed over its steps
+    # the VAE pre-training (Directed-InfoGAIL's) is the causal model's initialisation, annealed over its
+    # steps; 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane). With 2 codes the eval
+    # scores pass vs turn, which the camera shows anyway: nothing makes a code carry it.
     "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + (
-        "--env.max_frames=140", "--loop.vae_steps=1500", "--policy.gumbel_anneal_steps=1500")),
+        "--env.max_frames=140", "--loop.vae_steps=1500", "--policy.gumbel_anneal_steps=1500",
+        "--policy.latent_dim=4")),
     "ddpg_traffic": ("ddpg", "traffic", ("--env.max_frames=500", "--ddpg.steps=200000")),
     "ddpg_pass": ("ddpg", "pass", ("--ddpg.steps=200000", "--ddpg.log_every=2000")),
 }  # fmt: skip
@@ -144,7 +151,8 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     plots.mkdir(parents=True, exist_ok=True)
     for png in eval_dir.glob("*.png"):
         shutil.copy(png, plots / png.name)
-    keep = ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame")
+    keep = ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame",
+            "subtask_accuracy_one_code")
     return {
         "training_minutes": minutes, "iterations": last.get("iteration"),
         "episodes_trained": last.get("episodes"), "last_training_row": last,

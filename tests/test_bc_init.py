@@ -1,5 +1,6 @@
-"""The BC initialisation with inferred codes: balanced assignment, k-means start, hard EM on real
-recorded pass_left + pass_right demonstrations (labels read only to check the result)."""
+"""The BC initialisation with inferred codes: balanced assignment, k-means starts, hard EM on real
+recorded pass_left + pass_right (and turn_inside + turn_outside) demonstrations (labels read only to
+check the result)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import itertools
 import numpy as np
 import pytest
 import torch
-from _policy_fixtures import IMAGE_SIZE, pass_datasets  # noqa: F401
+from _policy_fixtures import IMAGE_SIZE, RECORD_ARGS, pass_datasets, run_console  # noqa: F401
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.utils.import_utils import register_third_party_plugins
 
@@ -50,8 +51,28 @@ def test_kmeans_start_separates_the_pass_sides(expert):
         assert _same_partition(kmeans_codes(expert, episodes, 2, np.random.default_rng(seed)), labels)
 
 
+@pytest.fixture(scope="module")
+def turn_expert(tmp_path_factory):
+    """2 + 2 turn demonstrations on seeds 0 and 1: a left-hand and a right-hand corner per lane."""
+    base = tmp_path_factory.mktemp("turn")
+    for task in ("turn_inside", "turn_outside"):
+        run_console("torcs-record", "--task", task, *RECORD_ARGS, "--root", base / task, "--repo-id", f"local/{task}")
+    return load_expert_data(f"{base / 'turn_inside'},{base / 'turn_outside'}")
+
+
+def test_mirrored_kmeans_start_separates_the_turn_lanes(turn_expert):
+    episodes = np.unique(turn_expert.episode_index)
+    labels = np.array([turn_expert.labels[turn_expert.episode_index == e][0] for e in episodes])
+    rng = np.random.default_rng(0)
+    # as recorded, the actions split by corner direction (inside left = outside right, steering alike) ...
+    assert not _same_partition(kmeans_codes(turn_expert, episodes, 2, rng), labels)
+    # ... mirrored to turn left overall, by lane
+    assert _same_partition(kmeans_codes(turn_expert, episodes, 2, rng, mirrored=True), labels)
+
+
 def test_latent_bc_gives_each_episode_one_code_and_uses_the_code(expert):
     register_third_party_plugins()
+    torch.manual_seed(0)
     config = PreTrainedConfig.get_choice_class("infogail")(
         device="cpu", push_to_hub=False, cnn_channels=(4, 4, 4, 4), trunk_channels=4, hidden_dims=(16,),
         critic_channels=(4, 4), critic_image_size=(16, 16), critic_hidden_dims=(8,),

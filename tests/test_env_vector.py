@@ -1,5 +1,6 @@
 """Our vector env: the same trajectories as single envs, gymnasium's autoreset and info merging,
-`info["state"]` from every worker, errors surfaced, and no process left after close()."""
+`info["state"]` from every share (the caller's and the workers'), errors surfaced, and no process
+left after close()."""
 
 from __future__ import annotations
 
@@ -131,17 +132,37 @@ def test_close_leaves_no_process(vector_rollout):
     assert ours == []
 
 
-def test_worker_error_is_raised_with_its_traceback_and_ends_the_workers():
-    envs = TorcsVectorEnv(2, num_workers=2, task="lap", observe_image=False, render_mode=None)
-    with pytest.raises(RuntimeError, match="no_such_attribute"):
+@pytest.mark.parametrize("step_in_caller", [True, False])
+def test_share_error_is_raised_with_its_traceback_and_ends_the_workers(step_in_caller):
+    envs = TorcsVectorEnv(2, num_workers=1, step_in_caller=step_in_caller, task="lap", observe_image=False,
+                          render_mode=None)  # fmt: skip
+    with pytest.raises(RuntimeError, match="no_such_attribute") as error:
         envs.call("no_such_attribute")
+    assert ("the caller's envs 0..0" in str(error.value)) == step_in_caller  # which share failed
     assert envs.closed
     assert not [child for child in multiprocessing.active_children() if child.name.startswith("TorcsVectorEnv")]
+
+
+def test_workers_alone_and_the_caller_alone_drive_the_same_trajectories():
+    """Stepping in the caller or only in workers changes where envs run, not what they do."""
+    actions = _actions(12, 2)
+    runs = []
+    for options in ({"num_workers": 2, "step_in_caller": False}, {"num_workers": 0, "step_in_caller": True}):
+        envs = make_vector_env(2, **options, **ENV_KWARGS)
+        envs.reset(seed=SEED)
+        runs.append([envs.step(action)[0]["agent_pos"].copy() for action in actions])
+        assert len([c for c in multiprocessing.active_children() if c.name.startswith("TorcsVectorEnv")]) == (
+            options["num_workers"]
+        )
+        envs.close()
+    np.testing.assert_array_equal(np.array(runs[0]), np.array(runs[1]))
 
 
 def test_bad_arguments_fail_before_any_worker_starts():
     with pytest.raises(ValueError, match="num_workers"):
         make_vector_env(2, num_workers=3, task="lap")
+    with pytest.raises(ValueError, match="num_workers=2 plus the caller"):
+        make_vector_env(2, num_workers=2, task="lap")  # 3 shares of 2 envs
     with pytest.raises(ValueError, match="unknown task"):
         make_vector_env(2, task="no_such_task")
 

@@ -77,7 +77,9 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
     out = tmp_path / "run"
     root = f"{pass_datasets['pass_left']},{pass_datasets['pass_right']}"
     # The default vectorization (torcs_lerobot.envs.vector), on one env.
-    run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", *TINY_NETS, *TINY_LOOP)
+    result = run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", *TINY_NETS, *TINY_LOOP)
+    # INFO lines reach the terminal (importing lerobot once hid them)
+    assert "BC EM from the as_recorded k-means start" in result.stderr
     rows = metrics_of(out)
     assert [r["iteration"] for r in rows] == [1, 2]
     assert rows[0]["episodes"] == 2 and rows[1]["episodes"] == 4
@@ -91,6 +93,8 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
     state = json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())
     # rollouts ran on training seeds above the demonstrations' (recorded from seed 0), never evaluation seeds
     assert state["next_seed"] in TRAIN_SEEDS and state["next_seed"] >= 4
+    # the demonstrations' inferred codes, one per frame, kept for the posterior's anchor after a resume
+    assert len(state["demo_codes"]) == 4 * 60 and set(state["demo_codes"]) == {0, 1}
 
     report = torcs_eval(out, tmp_path, "pass", "--videos=1")
     assert set(report["per_code"]) == {"0", "1"}
@@ -100,9 +104,10 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
     lerobot_eval(out, tmp_path, "--policy.latent_code=0")
 
     # Resume: one more iteration from the last checkpoint, with its seed stream and episode count.
-    run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", *TINY_NETS,
-                *[a for a in TINY_LOOP if not a.startswith("--loop.iterations")], "--loop.iterations=3",
-                "--resume=true")  # fmt: skip
+    result = run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", *TINY_NETS,
+                         *[a for a in TINY_LOOP if not a.startswith("--loop.iterations")], "--loop.iterations=3",
+                         "--resume=true")  # fmt: skip
+    assert "resumed from" in result.stderr
     rows = metrics_of(out)
     assert [r["iteration"] for r in rows] == [1, 2, 3] and rows[-1]["episodes"] == 6
     check_checkpoints(out, 3)
@@ -130,6 +135,7 @@ def test_causal_infogail_on_mixed_runs(mixed_dataset, tmp_path):
     check_checkpoints(out, 2)
     report = torcs_eval(out, tmp_path, "mixed")
     assert 0.5 <= report["subtask_accuracy_per_frame"] <= 1.0
+    assert 0.5 <= report["subtask_accuracy_one_code"] <= 1.0  # the floor: one code for every frame
     lerobot_eval(out, tmp_path)
 
 

@@ -2,10 +2,13 @@
 
 Why not gymnasium's `AsyncVectorEnv`: it runs one process per env and pays a pipe round trip per
 env and step; with more envs than cores that traffic and the context switches eat the gain (2 envs
-on 2 cores gave about 0.35x one env's steps/s). Here each worker process holds several envs and
-steps them in turn: one round trip per worker and step, observations (the camera frames) written
-into shared memory, only rewards, flags and infos pickled over the pipe. The online loop batches
-its policy forward over all envs between two steps.
+on 2 cores gave about 0.35x one env's steps/s). Here the envs are split into one share per core:
+the calling process steps the first share itself (`step_in_caller`, the default) while each worker
+process steps another, in turn: one round trip per worker and step, observations (the camera
+frames) written into shared memory, only rewards, flags and infos pickled over the pipe. Stepping
+in the caller matters on few cores: with only workers, the caller sat idle during a step and then
+worked (unpickling, merging) while the workers waited, and 16 envs on 2 workers gave 0.93x one
+env. The online loop batches its policy forward over all envs between two steps.
 
 It behaves as gymnasium 1.x's vector envs do: next-step autoreset (the step after a terminal one
 resets that env, returns its reset observation, reward 0 and the reset info), infos merged as
@@ -34,25 +37,42 @@ from torcs_lerobot.envs.torcs_env import TorcsEnv
 CLOSE_TIMEOUT_S = 10.0  # how long close() waits for a worker before terminating it
 
 
-def default_workers(num_envs: int) -> int:
-    """One worker per core this process may use, never more than envs."""
-    return max(1, min(num_envs, len(os.sched_getaffinity(0))))
+def default_workers(num_envs: int, step_in_caller: bool = True) -> int:
+    """Worker processes for one share of envs per core this process may use (the caller's share
+    included), never more shares than envs."""
+    shares = max(1, min(num_envs, len(os.sched_getaffinity(0))))
+    return shares - 1 if step_in_caller else shares
 
 
-def make_vector_env(num_envs: int, num_workers: int | None = None, **env_kwargs: Any) -> TorcsVectorEnv:
-    """`num_envs` TorcsEnv(**env_kwargs) stepping together in `num_workers` processes (default: one per core)."""
-    return TorcsVectorEnv(num_envs, num_workers=num_workers, **env_kwargs)
+def make_vector_env(
+    num_envs: int, num_workers: int | None = None, step_in_caller: bool = True, **env_kwargs: Any
+) -> TorcsVectorEnv:
+    """`num_envs` TorcsEnv(**env_kwargs) stepping together, one share per core (default): the
+    caller's and those of `num_workers` worker processes."""
+    return TorcsVectorEnv(num_envs, num_workers=num_workers, step_in_caller=step_in_caller, **env_kwargs)
 
 
 class TorcsVectorEnv(VectorEnv):
-    """`num_envs` copies of `TorcsEnv(**env_kwargs)`, split over `num_workers` processes."""
+    """`num_envs` copies of `TorcsEnv(**env_kwargs)`, split over `num_workers` processes and, with
+    `step_in_caller`, the calling process."""
 
-    def __init__(self, num_envs: int, num_workers: int | None = None, copy: bool = True, **env_kwargs: Any) -> None:
+    def __init__(
+        self,
+        num_envs: int,
+        num_workers: int | None = None,
+        copy: bool = True,
+        step_in_caller: bool = True,
+        **env_kwargs: Any,
+    ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
-        num_workers = default_workers(num_envs) if num_workers is None else num_workers
-        if not 1 <= num_workers <= num_envs:
-            raise ValueError(f"num_workers must be in [1, num_envs={num_envs}], got {num_workers}")
+        num_workers = default_workers(num_envs, step_in_caller) if num_workers is None else num_workers
+        shares = num_workers + int(step_in_caller)
+        if num_workers < 0 or not 1 <= shares <= num_envs:
+            raise ValueError(
+                f"num_workers={num_workers}{' plus the caller' if step_in_caller else ''} must give 1 to "
+                f"num_envs={num_envs} shares of envs: lower num_workers"
+            )
         probe = TorcsEnv(**env_kwargs)  # the spaces and metadata; builds no race
         self.single_observation_space = probe.observation_space
         self.single_action_space = probe.action_space
@@ -68,23 +88,28 @@ class TorcsVectorEnv(VectorEnv):
         context = multiprocessing.get_context("spawn")
         shared = create_shared_memory(self.single_observation_space, n=num_envs, ctx=context)
         self._observations = read_from_shared_memory(self.single_observation_space, shared, n=num_envs)
-        bounds = np.linspace(0, num_envs, num_workers + 1).round().astype(int)
-        self._slices = [slice(int(start), int(stop)) for start, stop in zip(bounds[:-1], bounds[1:])]
+        bounds = np.linspace(0, num_envs, shares + 1).round().astype(int)
+        slices = [slice(int(start), int(stop)) for start, stop in zip(bounds[:-1], bounds[1:])]
+        # the caller's share (the first), then one per worker
+        self._own, self._slices = (slices[0], slices[1:]) if step_in_caller else (slice(0, 0), slices)
         self._pipes: list[Connection] = []
         self._processes: list[multiprocessing.process.BaseProcess] = []
+        self._group: EnvGroup | None = None
         for index, envs in enumerate(self._slices):
             parent, child = context.Pipe()
             process = context.Process(
                 target=_worker,
                 name=f"TorcsVectorEnv-worker-{index}",
-                args=(child, envs, num_envs, env_kwargs, shared),
+                args=(child, envs, num_envs, env_kwargs, shared, self.single_observation_space),
                 daemon=True,
             )
             process.start()
             child.close()
             self._pipes.append(parent)
             self._processes.append(process)
-        self._gather()  # every worker built its envs (or raised)
+        own = self._run_own(lambda: EnvGroup(self._own, env_kwargs, self._observations)) if step_in_caller else None
+        self._gather(own)  # every worker built its envs (or raised)
+        self._group = own[1] if own else None
 
     # -- gymnasium VectorEnv API ---------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
@@ -101,22 +126,27 @@ class TorcsVectorEnv(VectorEnv):
         mask = np.asarray(options.pop("reset_mask", np.ones(self.num_envs, dtype=bool)), dtype=bool)
         if mask.shape != (self.num_envs,):
             raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), got {mask.shape}")
+
+        def requests(envs: slice) -> list:
+            return [(seeds[i], options) if mask[i] else None for i in range(envs.start, envs.stop)]
+
         for pipe, envs in zip(self._pipes, self._slices):
-            resets = [(seeds[i], options) if mask[i] else None for i in range(envs.start, envs.stop)]
-            pipe.send(("reset", resets))
-        infos = self._merge_infos(self._gather())  # first: the observations are in once every worker answered
+            pipe.send(("reset", requests(envs)))
+        own = self._run_own(lambda: self._group.reset(requests(self._own))) if self._group else None
+        infos = self._merge_infos(self._gather(own))  # first: the observations are in once every share answered
         return self._read_observations(), infos
 
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         for pipe, envs in zip(self._pipes, self._slices):
             pipe.send(("step", actions[envs].tolist()))  # a list pickles 10x faster than an array
+        own = self._run_own(lambda: self._group.step(actions[self._own].tolist())) if self._group else None
         rewards = np.zeros(self.num_envs, dtype=np.float64)
         terminations = np.zeros(self.num_envs, dtype=np.bool_)
         truncations = np.zeros(self.num_envs, dtype=np.bool_)
         infos = []
         for envs, (worker_rewards, worker_terminations, worker_truncations, worker_infos) in zip(
-            self._slices, self._gather()
+            self._all_slices(), self._gather(own)
         ):
             rewards[envs] = worker_rewards
             terminations[envs] = worker_terminations
@@ -131,7 +161,8 @@ class TorcsVectorEnv(VectorEnv):
         """`getattr(env, name)(*args, **kwargs)` on every env (or the attribute, if not callable)."""
         for pipe in self._pipes:
             pipe.send(("call", (name, args, kwargs)))
-        return tuple(value for worker_values in self._gather() for value in worker_values)
+        own = self._run_own(lambda: self._group.call(name, args, kwargs)) if self._group else None
+        return tuple(value for share_values in self._gather(own) for value in share_values)
 
     def get_attr(self, name: str) -> tuple[Any, ...]:
         return self.call(name)
@@ -144,13 +175,17 @@ class TorcsVectorEnv(VectorEnv):
             raise ValueError(f"set_attr({name!r}, values) needs one value per env ({self.num_envs}), got {len(values)}")
         for pipe, envs in zip(self._pipes, self._slices):
             pipe.send(("set_attr", (name, list(values[envs]))))
-        self._gather()
+        own = self._run_own(lambda: self._group.set_attr(name, list(values[self._own]))) if self._group else None
+        self._gather(own)
 
     def close_extras(self, **kwargs: Any) -> None:
         """Ask every worker to close its envs, then make sure no worker process is left."""
         for pipe in self._pipes:
             with contextlib.suppress(BrokenPipeError, OSError):  # that worker is gone already
                 pipe.send(("close", None))
+        if self._group is not None:
+            self._group.close()
+            self._group = None
         for process, pipe in zip(self._processes, self._pipes):
             process.join(CLOSE_TIMEOUT_S)
             if process.is_alive():
@@ -159,17 +194,32 @@ class TorcsVectorEnv(VectorEnv):
             pipe.close()
 
     def __del__(self) -> None:
-        if not getattr(self, "closed", True) and getattr(self, "_processes", None):
+        if not getattr(self, "closed", True) and (getattr(self, "_processes", None) or getattr(self, "_group", None)):
             self.close()
 
     def __repr__(self) -> str:
-        return f"TorcsVectorEnv(num_envs={self.num_envs}, workers={len(self._processes)}, {self.env_kwargs})"
+        caller = ", stepping some in the caller" if self._own.stop else ""
+        return f"TorcsVectorEnv(num_envs={self.num_envs}, workers={len(self._processes)}{caller}, {self.env_kwargs})"
 
     # -- helpers -------------------------------------------------------------------------------
-    def _gather(self) -> list[Any]:
-        """Every worker's answer to the command just sent; a worker's error is raised here."""
+    def _all_slices(self) -> list[slice]:
+        """The shares in the order `_gather` answers: the caller's (if any), then each worker's."""
+        return [self._own, *self._slices] if self._own.stop else self._slices
+
+    def _run_own(self, work) -> tuple[bool, Any]:
+        """(ok, result or traceback) of the caller's share of a command, run while the workers run theirs."""
+        try:
+            return True, work()
+        except Exception:
+            return False, traceback.format_exc()
+
+    def _gather(self, own: tuple[bool, Any] | None = None) -> list[Any]:
+        """Every share's answer to the command just sent (`own`: the caller's, from `_run_own`, first);
+        a share's error is raised here, once every worker answered."""
         answers: list[Any] = [None] * len(self._pipes)
         errors: list[tuple[int, str]] = []
+        if own is not None and not own[0]:
+            errors.append((-1, f"the caller's envs {self._own.start}..{self._own.stop - 1}: {own[1]}"))
         waiting = dict(zip(self._pipes, range(len(self._pipes))))
         while waiting:  # in the order they answer: the first answer is unpickled while others still step
             for pipe in multiprocessing.connection.wait(list(waiting)):
@@ -185,7 +235,7 @@ class TorcsVectorEnv(VectorEnv):
         if errors:
             self.close()
             raise RuntimeError("TorcsVectorEnv: " + "\n".join(error for _, error in sorted(errors)))
-        return answers
+        return answers if own is None else [own[1], *answers]
 
     def _merge_infos(self, worker_infos: list[list[dict[str, Any] | None]]) -> dict[str, Any]:
         """The workers' per-env infos merged as gymnasium merges them (None: env not reset)."""
@@ -269,71 +319,96 @@ def _empty_batch(value: Any, n: int) -> np.ndarray:
     return np.full(n, fill_value=None, dtype=object)
 
 
-def _worker(pipe: Connection, mine: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any) -> None:
-    """Hold the envs `mine` of all `num_envs`; answer each command with (ok, payload) until "close"."""
-    envs: list[TorcsEnv] = []
-    first, count = mine.start, mine.stop - mine.start
+class EnvGroup:
+    """The envs of one share, stepped in turn by one process (a worker, or the caller), each
+    observation written into the shared `views` (numpy views of every env's slot)."""
+
+    def __init__(self, share: slice, env_kwargs: dict[str, Any], views: dict[str, np.ndarray]) -> None:
+        self.first = share.start
+        self.envs: list[TorcsEnv] = []
+        try:
+            self.envs = [TorcsEnv(**env_kwargs) for _ in range(share.stop - share.start)]
+        except Exception:
+            self.close()
+            raise
+        self.views = views
+        self.pending_reset = [False] * len(self.envs)  # next-step autoreset: this env ended at the previous step
+
+    def _publish(self, k: int, observation: dict[str, np.ndarray]) -> None:
+        for key, value in observation.items():
+            self.views[key][self.first + k] = value
+
+    def step(self, actions: list) -> tuple[list, list, list, list]:
+        rewards, terminations, truncations, infos = [], [], [], []
+        for k, (env, action) in enumerate(zip(self.envs, actions)):
+            if self.pending_reset[k]:
+                observation, info = env.reset()
+                reward, terminated, truncated = 0.0, False, False
+            else:
+                observation, reward, terminated, truncated, info = env.step(action)
+            self.pending_reset[k] = terminated or truncated
+            self._publish(k, observation)
+            rewards.append(reward)
+            terminations.append(terminated)
+            truncations.append(truncated)
+            infos.append(info)
+        return rewards, terminations, truncations, infos
+
+    def reset(self, requests: list) -> list:
+        """(seed, options) per env, None for an env not in the reset mask; returns the infos (None there)."""
+        infos = []
+        for k, (env, request) in enumerate(zip(self.envs, requests)):
+            if request is None:
+                infos.append(None)
+                continue
+            seed, options = request
+            observation, info = env.reset(seed=seed, options=options)
+            self.pending_reset[k] = False
+            self._publish(k, observation)
+            infos.append(info)
+        return infos
+
+    def call(self, name: str, args: tuple, kwargs: dict) -> list:
+        values = []
+        for env in self.envs:
+            attribute = getattr(env, name)
+            values.append(attribute(*args, **kwargs) if callable(attribute) else attribute)
+        return values
+
+    def set_attr(self, name: str, values: list) -> None:
+        for env, value in zip(self.envs, values):
+            setattr(env, name, value)
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+def _worker(pipe: Connection, share: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any, space) -> None:
+    """Hold the envs `share` of all `num_envs`; answer each command with (ok, payload) until "close"."""
+    group: EnvGroup | None = None
     try:
-        envs = [TorcsEnv(**env_kwargs) for _ in range(count)]
-        views = read_from_shared_memory(envs[0].observation_space, shared, n=num_envs)  # numpy views, all envs
-        pending_reset = [False] * count  # next-step autoreset: this env ended at the previous step
-
-        def publish(k: int, observation: dict[str, np.ndarray]) -> None:
-            for key, value in observation.items():
-                views[key][first + k] = value
-
+        group = EnvGroup(share, env_kwargs, read_from_shared_memory(space, shared, n=num_envs))
+        commands = {
+            "step": group.step,
+            "reset": group.reset,
+            "call": lambda data: group.call(*data),
+            "set_attr": lambda data: group.set_attr(*data),
+        }
         pipe.send((True, None))
         while True:
             command, data = pipe.recv()
-            if command == "step":
-                rewards, terminations, truncations, infos = [], [], [], []
-                for k, (env, action) in enumerate(zip(envs, data)):
-                    if pending_reset[k]:
-                        observation, info = env.reset()
-                        reward, terminated, truncated = 0.0, False, False
-                    else:
-                        observation, reward, terminated, truncated, info = env.step(action)
-                    pending_reset[k] = terminated or truncated
-                    publish(k, observation)
-                    rewards.append(reward)
-                    terminations.append(terminated)
-                    truncations.append(truncated)
-                    infos.append(info)
-                pipe.send((True, (rewards, terminations, truncations, infos)))
-            elif command == "reset":
-                infos = []
-                for k, (env, request) in enumerate(zip(envs, data)):
-                    if request is None:  # not in the reset mask
-                        infos.append(None)
-                        continue
-                    seed, options = request
-                    observation, info = env.reset(seed=seed, options=options)
-                    pending_reset[k] = False
-                    publish(k, observation)
-                    infos.append(info)
-                pipe.send((True, infos))
-            elif command == "call":
-                name, args, kwargs = data
-                values = []
-                for env in envs:
-                    attribute = getattr(env, name)
-                    values.append(attribute(*args, **kwargs) if callable(attribute) else attribute)
-                pipe.send((True, values))
-            elif command == "set_attr":
-                name, values = data
-                for env, value in zip(envs, values):
-                    setattr(env, name, value)
-                pipe.send((True, None))
-            elif command == "close":
+            if command == "close":
                 break
-            else:
+            if command not in commands:
                 raise ValueError(f"unknown command {command!r}")
+            pipe.send((True, commands[command](data)))
     except KeyboardInterrupt:
         pass  # the main process is being interrupted too; it closes us
     except Exception:
         with contextlib.suppress(BrokenPipeError, OSError):
             pipe.send((False, traceback.format_exc()))
     finally:
-        for env in envs:
-            env.close()
+        if group is not None:
+            group.close()
         pipe.close()

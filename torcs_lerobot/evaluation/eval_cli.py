@@ -116,6 +116,8 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
         if family == "mixed":  # sub-task per frame: kind (pass/turn) for K < 4 codes, else the sub-task id
             labels = labels // 2 if k < 4 else labels
             report["subtask_accuracy_per_frame"] = best_assignment_accuracy(predicted, labels, max(k, labels.max() + 1))
+            # what one code for every frame scores: the share of the commonest sub-task, the floor to beat
+            report["subtask_accuracy_one_code"] = float(np.bincount(labels).max() / len(labels))
         else:
             report["posterior_accuracy_expert_pairs"] = best_assignment_accuracy(predicted, labels, k)
         report["expert_pairs"] = int(len(labels))
@@ -155,7 +157,8 @@ def format_table(report: dict) -> str:
 
 
 def main() -> None:
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    # force: importing lerobot already gave the root logger a WARNING handler, which hid our INFO lines
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s", force=True)
     register_third_party_plugins()
     try:
         evaluate()

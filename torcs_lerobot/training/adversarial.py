@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from lerobot_policy_torcs.common.actor import one_hot
 from torch.distributions import kl_divergence
 from tqdm import tqdm
 
@@ -70,15 +71,18 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         optimizers["actor"] = torch.optim.Adam(policy.actor_parameters(), lr=loop.ppo_lr)
 
     first_seed = cfg.env.first_seed if cfg.env.first_seed is not None else max(expert.seeds, default=-1) + 1
-    state = {"iteration": 0, "next_seed": first_seed, "episodes": 0}
+    state = {"iteration": 0, "next_seed": first_seed, "episodes": 0, "demo_codes": None}
     if resume_from is not None:
         state = load_loop_state(resume_from, optimizers)
         log.info("resumed from %s at iteration %d", resume_from, state["iteration"])
+    elif causal:  # the VAE pre-training is the decoder's (the actor's) initialisation
+        pretrain_vae(policy, expert, batch_of, loop, rng)
     else:
-        if causal:  # the VAE pre-training is the decoder's (the actor's) initialisation
-            pretrain_vae(policy, expert, batch_of, loop, rng)
-        else:
-            initialise_from_demonstrations(policy, expert, batch_of, loop.bc, k, rng)
+        codes_found = initialise_from_demonstrations(policy, expert, batch_of, loop.bc, k, rng)
+        state["demo_codes"] = None if codes_found is None else codes_found.tolist()
+    # The demonstrations' inferred codes (bc_init.py) keep anchoring Q during the loop.
+    demo_codes = np.asarray(state.get("demo_codes") or [], dtype=np.int64)
+    anchor = k > 0 and loop.posterior_demo_weight > 0 and len(demo_codes) == len(expert)
 
     # -- Envs and the streams of seeds and codes ----------------------------------------------------
     envs = make_vector_env(cfg.env.task, cfg.env.num_envs, backend=cfg.env.backend, vectorization=cfg.env.vectorization,
@@ -117,7 +121,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
             step(optimizers["critic"], loss)
             policy.clip_critic_weights()
 
-        # 3. Posterior: Q learns which code produced each replayed (s, a).
+        # 3. Posterior: Q learns which code produced each replayed (s, a), and, anchored, which
+        #    inferred code each demonstration frame has (so the codes cannot drift into one mode).
         posterior_loss = float("nan")
         if k:
             prev = previous_latents_of(replay) if causal else None  # c_{t-1}, row for row with replay_*
@@ -127,6 +132,14 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
                 latent = torch.as_tensor(replay_latents[rows], device=device)
                 prev_latent = None if prev is None else torch.as_tensor(prev[rows], device=device)
                 loss = policy.posterior_loss(batch, batch["action"], latent, prev_latent)
+                loss = loop.posterior_rollout_weight * loss
+                if anchor:
+                    rows = rng.integers(0, len(expert), size=loop.posterior_batch)
+                    demos = batch_of(take(expert.observations, rows), expert.actions[rows])
+                    demo_latent = one_hot(torch.as_tensor(demo_codes[rows], device=device), k)
+                    loss = loss + loop.posterior_demo_weight * policy.posterior_loss(
+                        demos, demos["action"], demo_latent
+                    )
                 step(optimizers["posterior"], loss)
                 posterior_loss = float(loss.detach())
 

@@ -7,15 +7,26 @@ that mean drives straight into the car ahead, and the adversarial loop then has 
 modes from a policy that crashes on every rollout. Inferred, the code of each demonstration is a
 hidden variable fitted by hard EM, the way a mixture of experts is:
 
-    assign each demonstration episode a code (balanced k-means on its action sequence)
+    assign each demonstration episode a code (balanced k-means on its action sequences, as
+            recorded or, with `--loop.bc.kmeans=mirrored`, each mirrored to turn left overall)
     repeat: M-step  BC steps on (s, a) with the code of the frame's episode
             E-step  give each episode the code under which the policy explains its actions best,
                     every code used equally often (InfoGAIL's uniform prior p(c))
 
 then the posterior Q(c | s, a) is fitted to the same codes, so that the information term of the
-reward means something from the first iteration. This is the clustering step that Directed-InfoGAIL
-(Sharma et al. 2019) does with its VAE pre-training, with InfoGAIL's one code per episode. The
-datasets' `latent_label` is never read.
+reward means something from the first iteration; the adversarial loop keeps fitting Q to them
+(`--loop.posterior_demo_weight`).
+
+Why a mirrored start: a pass to the left is the mirror image of one to the right, so the recorded
+action sequences split the sides; but the inside lane of a left-hand corner is reached by the same
+steering as the outside lane of a right-hand one, so for corners they split by corner direction,
+which the observation already tells, and the code stays unused. Mirroring each episode to turn left
+overall removes the corner direction and leaves the lane. Which symmetry the codes have is the
+user's prior; the likelihood cannot choose: on 80 turn demonstrations, EM from either start ends
+with the same summed action error (4.188 as recorded, 4.175 mirrored).
+
+This is the clustering step that Directed-InfoGAIL (Sharma et al. 2019) does with its VAE
+pre-training, with InfoGAIL's one code per episode. The datasets' `latent_label` is never read.
 """
 
 from __future__ import annotations
@@ -28,6 +39,7 @@ from lerobot_policy_torcs.common.actor import one_hot
 from scipy.optimize import linear_sum_assignment
 from tqdm import tqdm
 
+from torcs_lerobot.envs.torcs_env import ACTION_NAMES
 from torcs_lerobot.training.buffer import take
 from torcs_lerobot.training.expert import ExpertData
 from torcs_lerobot.training.factory import Batcher, load_matching_weights
@@ -36,36 +48,43 @@ from torcs_lerobot.training.optim import step
 log = logging.getLogger(__name__)
 CHUNK = 256  # frames per forward pass in the E-step
 MIN_GAIN = 0.02  # relative drop of the summed action error an E-step must bring to move any code
+STEER = ACTION_NAMES.index("steer")
 
 
-def initialise_from_demonstrations(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng) -> None:
+def initialise_from_demonstrations(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng) -> np.ndarray | None:
     """A torcs_bc checkpoint's matching weights, else `bc.steps` supervised steps: with random codes
-    (policy.forward, the MSE of the official code) or, for a latent policy, codes inferred by EM."""
+    (policy.forward, the MSE of the official code) or, for a latent policy, codes inferred by EM.
+    Returns the (N,) inferred code of every demonstration frame, None when codes were not inferred."""
     if bc.checkpoint:
         copied = load_matching_weights(policy, bc.checkpoint)
         log.info("BC initialisation: %d tensors from %s", copied, bc.checkpoint)
-        return
+        return None
     if bc.steps <= 0:
-        return
+        return None
     if k and bc.codes == "inferred":
-        fit_latent_bc(policy, expert, batch_of, bc, k, rng)
-        return
+        return fit_latent_bc(policy, expert, batch_of, bc, k, rng)
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
     policy.train()
     for _ in tqdm(range(bc.steps), desc="BC initialisation", leave=False):
         observations, actions = expert.sample(bc.batch_size, rng)
         step(optimizer, policy.forward(batch_of(observations, actions))[0])
+    return None
 
 
-def kmeans_codes(expert: ExpertData, episodes: np.ndarray, k: int, rng: np.random.Generator, rounds: int = 20):
+def kmeans_codes(
+    expert: ExpertData, episodes: np.ndarray, k: int, rng: np.random.Generator, mirrored: bool = False, rounds: int = 20
+) -> np.ndarray:
     """(E,) balanced k-means of the episodes' action sequences (cut to the shortest, each action
-    dimension scaled by its spread): the starting point of EM. From random codes the M-step learns a
-    policy that ignores the code, and EM never leaves that symmetric point. Lloyd's iterations are
-    written here (a few lines) because the assignment must stay balanced."""
+    dimension scaled by its spread; `mirrored`: each episode's steering negated where it turns right
+    overall): the starting point of EM. From random codes the M-step learns a policy that ignores
+    the code, and EM never leaves that symmetric point. Lloyd's iterations are written here (a few
+    lines) because the assignment must stay balanced."""
     sequences = [expert.actions[expert.episode_index == episode] for episode in episodes]
     length = min(map(len, sequences))
     spread = expert.actions.std(axis=0) + 1e-6
     features = np.stack([sequence[:length] / spread for sequence in sequences])
+    if mirrored:
+        features[..., STEER] *= np.where(features[..., STEER].sum(axis=1, keepdims=True) < 0, -1.0, 1.0)
     features = features.reshape(len(episodes), -1)
     codes = balanced_assignment(rng.random((len(episodes), k)))
     for _ in range(rounds):
@@ -102,39 +121,58 @@ def episode_costs(policy, expert: ExpertData, batch_of: Batcher, episodes: np.nd
 
 
 def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng: np.random.Generator) -> np.ndarray:
-    """Hard-EM BC of `policy` over `bc.em_rounds` rounds of `bc.steps` in all, then `bc.posterior_steps`
-    of the posterior on the inferred codes. Returns the (N,) inferred code of every demonstration frame."""
+    """Hard-EM BC of `policy` (`bc.em_rounds` rounds of `bc.steps` in all) from the k-means start
+    `bc.kmeans`, then `bc.posterior_steps` of the posterior on the codes found. Returns the (N,)
+    inferred code of every demonstration frame."""
     episodes, frame_episode = np.unique(expert.episode_index, return_inverse=True)
-    episode_code = kmeans_codes(expert, episodes, k, rng)
+    codes = kmeans_codes(expert, episodes, k, rng, mirrored=bc.kmeans == "mirrored")
+    bar = tqdm(total=max(1, bc.steps // bc.em_rounds) * bc.em_rounds, desc="BC initialisation (codes by EM)",
+               leave=False)  # fmt: skip
+    error, episode_code = _hard_em(policy, expert, batch_of, episodes, frame_episode, codes, bc, k, rng, bar)
+    bar.close()
+    log.info("BC EM from the %s k-means start: summed action error %.4g", bc.kmeans, error)
+    frame_codes = episode_code[frame_episode]
+    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng)
+    return frame_codes
+
+
+def _hard_em(
+    policy, expert: ExpertData, batch_of: Batcher, episodes, frame_episode, episode_code, bc, k: int, rng, bar
+) -> tuple[float, np.ndarray]:
+    """`bc.em_rounds` of M-step then E-step from `episode_code`; returns (summed action error under
+    the final codes, the final (E,) codes)."""
+    each = np.arange(len(episodes))
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
-    steps_per_round = max(1, bc.steps // bc.em_rounds)
-    bar = tqdm(total=steps_per_round * bc.em_rounds, desc="BC initialisation (codes by EM)", leave=False)
     for em_round in range(bc.em_rounds):
-        policy.train()
-        for _ in range(steps_per_round):
-            rows = rng.integers(0, len(expert), size=bc.batch_size)
-            batch = batch_of(take(expert.observations, rows), expert.actions[rows])
-            latent = one_hot(torch.as_tensor(episode_code[frame_episode[rows]], device=batch_of.device), k)
-            loss = policy.imitation_error(batch, latent).mean()
-            step(optimizer, loss)
-            bar.update()
-        policy.eval()
+        loss = _m_step(policy, optimizer, expert, batch_of, episode_code[frame_episode], bc, k,
+                       max(1, bc.steps // bc.em_rounds), rng, bar)  # fmt: skip
         costs = episode_costs(policy, expert, batch_of, episodes, k)
         new_code = balanced_assignment(costs)
-        each = np.arange(len(episodes))
         # Move only when the new codes explain the demonstrations clearly better: while the policy
         # still ignores its code the costs tie, and their noise would scramble the k-means start.
         better = costs[each, new_code].sum() < (1 - MIN_GAIN) * costs[each, episode_code].sum()
         changed = int((new_code != episode_code).sum()) if better else 0
         episode_code = new_code if better else episode_code
-        bc_loss = float(loss.detach())
-        bar.set_postfix(loss=f"{bc_loss:.4f}", moved=changed)
-        log.info("BC EM round %d: loss %.4f, %d of %d episodes changed code", em_round + 1, bc_loss, changed,
+        bar.set_postfix(loss=f"{loss:.4f}", moved=changed)
+        log.info("BC EM round %d: loss %.4f, %d of %d episodes changed code", em_round + 1, loss, changed,
                  len(episodes))  # fmt: skip
-    bar.close()
-    frame_codes = episode_code[frame_episode]
-    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng)
-    return frame_codes
+    return float(costs[each, episode_code].sum()), episode_code
+
+
+def _m_step(
+    policy, optimizer, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, steps: int, rng, bar
+) -> float:
+    """`steps` BC steps on (s, a) with each frame's code; returns the last loss. Leaves the policy in eval mode."""
+    policy.train()
+    for _ in range(steps):
+        rows = rng.integers(0, len(expert), size=bc.batch_size)
+        batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+        latent = one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
+        loss = policy.imitation_error(batch, latent).mean()
+        step(optimizer, loss)
+        bar.update()
+    policy.eval()
+    return float(loss.detach())
 
 
 def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, rng) -> None:

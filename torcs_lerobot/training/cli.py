@@ -25,7 +25,8 @@ def train(cfg: TorcsTrainConfig):
 
 
 def main() -> None:
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    # force: importing lerobot already gave the root logger a WARNING handler, which hid our INFO lines
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s", force=True)
     register_third_party_plugins()  # our policy types register themselves on import
     try:
         train()

@@ -53,6 +53,10 @@ class BCInitConfig:
     # demonstration by hard EM, labels unseen (bc_init.py). causal_infogail uses its VAE pre-training.
     codes: str = "inferred"
     em_rounds: int = 5  # E-steps, spread evenly over `steps`
+    # EM's start: k-means of the action sequences "as_recorded" (codes that tell mirror images apart,
+    # as pass left / right) or "mirrored" (codes the same in a left- and a right-hand corner, as
+    # inside / outside lane)
+    kmeans: str = "as_recorded"
     posterior_steps: int = 300  # then Q(c | s, a) on the inferred codes
 
 
@@ -69,6 +73,12 @@ class AdversarialLoopConfig:
     critic_steps: int = 10
     posterior_batch: int = 64
     posterior_steps: int = 25
+    # Q's cross-entropy on the rollouts' codes (InfoGAIL's) and on the demonstrations' inferred codes
+    # (--loop.bc.codes=inferred; 0 = rollouts only, as in InfoGAIL). Any Q gives a lower bound on the
+    # mutual information; one fitted to the demonstrations alone keeps each code's meaning even when
+    # both codes' rollouts fall into one mode.
+    posterior_rollout_weight: float = 1.0
+    posterior_demo_weight: float = 1.0
     value_steps: int = 25
     value_batch: int = 128
     gamma: float = 0.95
@@ -133,6 +143,8 @@ class TorcsTrainConfig:
             raise ValueError("give --dataset.root: the recorded demonstrations (comma-separated folders)")
         if self.loop.update not in ("trpo", "ppo"):
             raise ValueError(f"--loop.update={self.loop.update}: choose trpo or ppo")
+        if self.loop.bc.kmeans not in ("as_recorded", "mirrored"):
+            raise ValueError(f"--loop.bc.kmeans={self.loop.bc.kmeans}: choose as_recorded or mirrored")
         if self.loop.bc.codes not in ("random", "inferred"):
             raise ValueError(f"--loop.bc.codes={self.loop.bc.codes}: choose random or inferred")
         if self.loop.codes not in ("alternate", "sample"):
