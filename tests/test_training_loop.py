@@ -87,7 +87,9 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
         assert key in rows[-1], key
     assert (out / "metrics.csv").read_text().count("\n") == 3
     episodes = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
-    assert [e["code"] for e in episodes] == [0, 1, 0, 1]  # alternated per episode
+    assert [e["code"] for e in episodes] == [0, 1, 0, 1]  # alternated per episode ...
+    seeds = [e["seed"] for e in episodes]
+    assert seeds[0] == seeds[1] and seeds[2] == seeds[3] == seeds[0] + 1  # ... each seed driven with both codes
     assert all(e["behaviour"] in (-1, 0, 1) and e["seed"] in TRAIN_SEEDS for e in episodes)
     check_checkpoints(out, 2)
     state = json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())

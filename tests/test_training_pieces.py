@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 import torch
 
+from torcs_lerobot.tasks import TRAIN_SEEDS
 from torcs_lerobot.training.buffer import Path, PathBuffer, stack_paths
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import RewardConfig, adversarial_reward, log_posterior
+from torcs_lerobot.training.rollout import rollout_seeds
 from torcs_lerobot.training.trpo import TrpoConfig, conjugate_gradient, trpo_step
 
 
@@ -125,3 +127,11 @@ def test_path_buffer_keeps_the_most_recent_paths():
     assert observations["observation.state"].shape == (8, 10) and actions.shape == (8, 3) and latents is None
     with pytest.raises(ValueError, match="capacity"):
         PathBuffer(0)
+
+
+def test_rollout_seeds_repeat_each_seed_and_stay_in_the_training_seeds():
+    last = TRAIN_SEEDS.stop - 1
+    stream = rollout_seeds(last - 1, repeat=2)
+    assert [next(stream) for _ in range(6)] == [last - 1, last - 1, last, last, last - 1, last - 1]
+    with pytest.raises(ValueError, match="outside TRAIN_SEEDS"):
+        next(rollout_seeds(TRAIN_SEEDS.stop))

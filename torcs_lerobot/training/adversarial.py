@@ -87,8 +87,11 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     # -- Envs and the streams of seeds and codes ----------------------------------------------------
     envs = make_vector_env(cfg.env.task, cfg.env.num_envs, backend=cfg.env.backend, vectorization=cfg.env.vectorization,
                            fps=cfg.env.fps, max_frames=cfg.env.max_frames, image_size=cfg.env.image_size)  # fmt: skip
-    seeds = rollout_seeds(state["next_seed"])
     codes = code_stream(loop.codes, k, state["episodes"], rng) if k and not causal else None
+    # Alternated codes drive each seed once per code: with one code per seed, a scenario that changes
+    # with the seed's parity (turn: left- and right-hand corners) would always meet the same code.
+    paired = codes is not None and loop.codes == "alternate"
+    seeds = rollout_seeds(state["next_seed"], repeat=k if paired else 1)
     act = make_actor(policy, batch_of, causal)
     buffer = PathBuffer(loop.buffer_size)
     metrics = MetricsLog(out)
@@ -103,7 +106,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         n_paths = loop.first_paths if iteration == 0 else loop.paths_per_iteration
         paths = collect_paths(envs, act, n_paths, seeds, codes, k)
         state["episodes"] += len(paths)
-        state["next_seed"] = paths[-1].seed + 1
+        state["next_seed"] = max(path.seed for path in paths) + 1
         buffer.add(paths)
         log_episodes(out, iteration + 1, paths)
         policy.train()
@@ -121,8 +124,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
             step(optimizers["critic"], loss)
             policy.clip_critic_weights()
 
-        # 3. Posterior: Q learns which code produced each replayed (s, a), and, anchored, which
-        #    inferred code each demonstration frame has (so the codes cannot drift into one mode).
+        # 3. Posterior: Q learns which code produced each replayed (s, a) and, anchored, which code
+        #    the BC initialisation inferred for each demonstration frame (what each code means).
         posterior_loss = float("nan")
         if k:
             prev = previous_latents_of(replay) if causal else None  # c_{t-1}, row for row with replay_*

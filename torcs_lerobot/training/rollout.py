@@ -8,6 +8,7 @@ The judge's `info["behaviour"]` at the episode's end is stored with the path.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterator
 from functools import partial
 
@@ -54,14 +55,15 @@ def make_vector_env(
     return gym.vector.AsyncVectorEnv([factory] * num_envs, autoreset_mode=mode, context="spawn")
 
 
-def rollout_seeds(first: int) -> Iterator[int]:
-    """Training seeds from `first` on, cycling within TRAIN_SEEDS: never an evaluation seed."""
+def rollout_seeds(first: int, repeat: int = 1) -> Iterator[int]:
+    """Training seeds from `first` on, each `repeat` times in a row, cycling within TRAIN_SEEDS:
+    never an evaluation seed."""
     if first not in TRAIN_SEEDS:
         raise ValueError(f"first rollout seed {first} is outside TRAIN_SEEDS {TRAIN_SEEDS}")
     seed = first
     while True:
         assert seed not in EVAL_SEEDS
-        yield seed
+        yield from itertools.repeat(seed, repeat)
         seed = seed + 1 if seed + 1 in TRAIN_SEEDS else first
 
 
