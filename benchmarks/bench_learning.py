@@ -29,7 +29,8 @@ RESULTS = Path(__file__).parent / "results"
 BIN = Path(sys.executable).parent
 IMAGE = (56, 100)
 TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 15))  # wall budget of a training run
-MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0}  # runs with their own budget (500-frame rollouts)
+MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0,  # runs with their own budget: 500-frame rollouts,
+           "infogail_turn": 25.0}  # and turn, still improving at 15 minutes (code -> behaviour 0.6-0.7 in training)
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
 # Demonstrations per setting: 40 (the official InfoGAIL code has 80 per task; 10, the default of
