@@ -108,8 +108,8 @@ class TorcsVectorEnv(VectorEnv):
             self._pipes.append(parent)
             self._processes.append(process)
         own = self._run_own(lambda: EnvGroup(self._own, env_kwargs, self._observations)) if step_in_caller else None
-        self._gather(own)  # every worker built its envs (or raised)
-        self._group = own[1] if own else None
+        self._group = own[1] if own and own[0] else None  # set first: a worker's error closes it too
+        self._gather(own)  # every share built its envs (or raised)
 
     # -- gymnasium VectorEnv API ---------------------------------------------------------------
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
