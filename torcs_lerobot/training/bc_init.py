@@ -121,31 +121,25 @@ def episode_costs(policy, expert: ExpertData, batch_of: Batcher, episodes: np.nd
 
 
 def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng: np.random.Generator) -> np.ndarray:
-    """Hard-EM BC of `policy` (`bc.em_rounds` rounds of `bc.steps` in all) from the k-means start
-    `bc.kmeans`, then `bc.posterior_steps` of the posterior on the codes found. Returns the (N,)
+    """Hard-EM BC of `policy` over `bc.em_rounds` rounds of `bc.steps` in all, from the k-means start
+    `bc.kmeans`, then `bc.posterior_steps` of the posterior on the inferred codes. Returns the (N,)
     inferred code of every demonstration frame."""
     episodes, frame_episode = np.unique(expert.episode_index, return_inverse=True)
-    codes = kmeans_codes(expert, episodes, k, rng, mirrored=bc.kmeans == "mirrored")
-    bar = tqdm(total=max(1, bc.steps // bc.em_rounds) * bc.em_rounds, desc="BC initialisation (codes by EM)",
-               leave=False)  # fmt: skip
-    error, episode_code = _hard_em(policy, expert, batch_of, episodes, frame_episode, codes, bc, k, rng, bar)
-    bar.close()
-    log.info("BC EM from the %s k-means start: summed action error %.4g", bc.kmeans, error)
-    frame_codes = episode_code[frame_episode]
-    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng)
-    return frame_codes
-
-
-def _hard_em(
-    policy, expert: ExpertData, batch_of: Batcher, episodes, frame_episode, episode_code, bc, k: int, rng, bar
-) -> tuple[float, np.ndarray]:
-    """`bc.em_rounds` of M-step then E-step from `episode_code`; returns (summed action error under
-    the final codes, the final (E,) codes)."""
+    episode_code = kmeans_codes(expert, episodes, k, rng, mirrored=bc.kmeans == "mirrored")
     each = np.arange(len(episodes))
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
+    steps_per_round = max(1, bc.steps // bc.em_rounds)
+    bar = tqdm(total=steps_per_round * bc.em_rounds, desc="BC initialisation (codes by EM)", leave=False)
     for em_round in range(bc.em_rounds):
-        loss = _m_step(policy, optimizer, expert, batch_of, episode_code[frame_episode], bc, k,
-                       max(1, bc.steps // bc.em_rounds), rng, bar)  # fmt: skip
+        policy.train()
+        for _ in range(steps_per_round):
+            rows = rng.integers(0, len(expert), size=bc.batch_size)
+            batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+            latent = one_hot(torch.as_tensor(episode_code[frame_episode[rows]], device=batch_of.device), k)
+            loss = policy.imitation_error(batch, latent).mean()
+            step(optimizer, loss)
+            bar.update()
+        policy.eval()
         costs = episode_costs(policy, expert, batch_of, episodes, k)
         new_code = balanced_assignment(costs)
         # Move only when the new codes explain the demonstrations clearly better: while the policy
@@ -153,26 +147,16 @@ def _hard_em(
         better = costs[each, new_code].sum() < (1 - MIN_GAIN) * costs[each, episode_code].sum()
         changed = int((new_code != episode_code).sum()) if better else 0
         episode_code = new_code if better else episode_code
-        bar.set_postfix(loss=f"{loss:.4f}", moved=changed)
-        log.info("BC EM round %d: loss %.4f, %d of %d episodes changed code", em_round + 1, loss, changed,
+        bc_loss = float(loss.detach())
+        bar.set_postfix(loss=f"{bc_loss:.4f}", moved=changed)
+        log.info("BC EM round %d: loss %.4f, %d of %d episodes changed code", em_round + 1, bc_loss, changed,
                  len(episodes))  # fmt: skip
-    return float(costs[each, episode_code].sum()), episode_code
-
-
-def _m_step(
-    policy, optimizer, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, steps: int, rng, bar
-) -> float:
-    """`steps` BC steps on (s, a) with each frame's code; returns the last loss. Leaves the policy in eval mode."""
-    policy.train()
-    for _ in range(steps):
-        rows = rng.integers(0, len(expert), size=bc.batch_size)
-        batch = batch_of(take(expert.observations, rows), expert.actions[rows])
-        latent = one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
-        loss = policy.imitation_error(batch, latent).mean()
-        step(optimizer, loss)
-        bar.update()
-    policy.eval()
-    return float(loss.detach())
+    bar.close()
+    log.info("BC EM from the %s k-means start: summed action error %.4g", bc.kmeans,
+             costs[each, episode_code].sum())  # fmt: skip
+    frame_codes = episode_code[frame_episode]
+    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng)
+    return frame_codes
 
 
 def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, rng) -> None:
