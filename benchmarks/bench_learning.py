@@ -67,12 +67,12 @@ RUNS = {
         "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored")),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
-    # the VAE pre-training (Directed-InfoGAIL's) is the causal model's initialisation, annealed over its
-    # steps; 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane). With 2 codes the eval
-    # scores pass vs turn, which the camera shows anyway: nothing makes a code carry it.
-    "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + (
-        "--env.max_frames=140", "--loop.vae_steps=1500", "--policy.gumbel_anneal_steps=1500",
-        "--policy.latent_dim=4")),
+    # 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane), a code per frame found by
+    # segmental k-means of the demonstrations (2 runs each: segments.py), Q anchored on them. The VAE
+    # pre-training (Directed-InfoGAIL's, --loop.bc.codes=vae) collapsed to one code for every frame
+    # (sub-task accuracy 0.353, the one-code floor).
+    "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + DEMO_Q + (
+        "--env.max_frames=140", "--policy.latent_dim=4")),
     "ddpg_traffic": ("ddpg", "traffic", ("--env.max_frames=500", "--ddpg.steps=200000")),
     "ddpg_pass": ("ddpg", "pass", ("--ddpg.steps=200000", "--ddpg.log_every=2000")),
 }  # fmt: skip

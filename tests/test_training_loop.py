@@ -131,14 +131,27 @@ def test_gail_with_ppo(pass_datasets, tmp_path):  # noqa: F811
 
 def test_causal_infogail_on_mixed_runs(mixed_dataset, tmp_path):
     out = tmp_path / "run"
-    run_console("torcs-train", *common("causal_infogail", mixed_dataset, out), "--env.task=mixed",
-                "--env.vectorization=async", *TINY_NETS, *TINY_LOOP)  # fmt: skip
+    result = run_console("torcs-train", *common("causal_infogail", mixed_dataset, out), "--env.task=mixed",
+                         "--env.vectorization=async", *TINY_NETS, *TINY_LOOP)  # fmt: skip
+    assert "sub-task codes by segmental k-means: 2 runs per demonstration" in result.stderr
     assert len(metrics_of(out)) == 2
     check_checkpoints(out, 2)
+    # the frames' codes anchor Q for the rest of the run (and after a resume): two runs of 2 codes
+    codes = json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())["demo_codes"]
+    assert len(codes) == 140 and sum(a != b for a, b in zip(codes, codes[1:])) == 1
     report = torcs_eval(out, tmp_path, "mixed")
     assert 0.5 <= report["subtask_accuracy_per_frame"] <= 1.0
     assert 0.5 <= report["subtask_accuracy_one_code"] <= 1.0  # the floor: one code for every frame
     lerobot_eval(out, tmp_path)
+
+
+def test_causal_infogail_with_the_vae_pretraining(mixed_dataset, tmp_path):
+    out = tmp_path / "run"
+    result = run_console("torcs-train", *common("causal_infogail", mixed_dataset, out), "--env.task=mixed",
+                         "--loop.bc.codes=vae", "--env.vectorization=sync", *TINY_NETS, *TINY_LOOP)  # fmt: skip
+    assert "segmental k-means" not in result.stderr
+    assert len(metrics_of(out)) == 2
+    assert json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())["demo_codes"] is None
 
 
 def test_ddpg(pass_datasets, tmp_path):  # noqa: F811

@@ -38,6 +38,10 @@ PUBLISH = "publish"  # in STAGING: that episode's files as they go into the root
 COMPLETE = "COMPLETE"  # in STAGING: PUBLISH is complete, so publish it
 TRASH = ".trash"  # published stagings, renamed here to be deleted in the background
 DAMAGED = "damaged"  # what repair() could not read, moved aside under its relative path
+# Frames LeRobot's streaming encoder may fall behind by: a frame that finds its queue full for 0.1 s
+# is dropped with only a log warning (30 by default), leaving the video shorter than the data. Far
+# above any episode we record (a lap at 10 fps: about 1,500 frames of 66 kB at 110x200).
+ENCODER_QUEUE_FRAMES = 4096
 # LeRobot's own per-frame columns: not features a dataset is created with.
 LEROBOT_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
 RENUMBERED = ("episode_index", "index", "task_index")  # what moving an episode changes (and its stats)
@@ -168,7 +172,7 @@ class EpisodeStore:
             shutil.rmtree(self.root / STAGING, ignore_errors=True)
             self._dataset = LeRobotDataset.create(self.repo_id, self.fps, self.features,
                                                   root=self.root / STAGING / EPISODE, rgb_encoder=video_encoder(),
-                                                  streaming_encoding=True)
+                                                  streaming_encoding=True, encoder_queue_maxsize=ENCODER_QUEUE_FRAMES)
         self._dataset.add_frame(frame)
 
     def save_episode(self, metadata: dict[str, Any]) -> int:

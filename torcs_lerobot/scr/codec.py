@@ -99,18 +99,20 @@ class LazyFields(Mapping[str, list[float]]):
     not parse is absent. Built by `read_state` only for messages without repeated names, so the
     order of the fields is that of the groups."""
 
-    def __init__(self, numbers: dict[str, str]) -> None:
-        self._numbers = numbers  # name -> the group's text after the name
+    def __init__(self, groups: list[str], layout: dict[str, int]) -> None:
+        self._groups = groups  # each group's text between its parentheses, "name v1 v2 ..."
+        self._layout = layout  # name -> its group's position (in group order); the name is followed by a space
         self._values: dict[str, list[float] | None] = {}
 
     def _value(self, name: str) -> list[float] | None:
-        if name not in self._values:
-            numbers = self._numbers.get(name)
-            try:
-                self._values[name] = None if numbers is None else list(map(float, numbers.split()))
+        values = self._values
+        if name not in values:
+            position = self._layout.get(name)
+            try:  # the group's numbers: its text after the name and its space
+                values[name] = None if position is None else list(map(float, self._groups[position].split()[1:]))
             except ValueError:
-                self._values[name] = None  # as scan_groups: a group with a bad value is skipped
-        return self._values[name]
+                values[name] = None  # as scan_groups: a group with a bad value is skipped
+        return values[name]
 
     def __getitem__(self, name: str) -> list[float]:
         value = self._value(name)
@@ -130,42 +132,68 @@ class LazyFields(Mapping[str, list[float]]):
         """The values of the fields `layout` names, each of exactly its size, one after the other,
         in one conversion (a full sensor vector costs a third of field by field); None when a field
         is missing, of another size or does not parse, for the caller's field by field path."""
+        groups, positions = self._groups, self._layout
         try:
-            tokens = [self._numbers[name].split() for name, _ in layout]
-            if any(len(values) != size for values, (_, size) in zip(tokens, layout)):
+            tokens = [groups[positions[name]].split() for name, _ in layout]  # each the name, then its numbers
+            if list(map(len, tokens)) != [size + 1 for _, size in layout]:
                 return None
-            return list(map(float, itertools.chain.from_iterable(tokens)))
+            return [float(number) for group in tokens for number in group[1:]]
         except (KeyError, ValueError):
             return None
 
     def __iter__(self) -> Iterator[str]:
-        return (name for name in self._numbers if self._value(name) is not None)
+        return (name for name in self._layout if self._value(name) is not None)
 
     def __len__(self) -> int:
         return sum(1 for _ in self)
 
     def __bool__(self) -> bool:
-        return any(True for _ in self)  # stops at the first field that parses
+        return any(map(self.__contains__, self._layout))  # stops at the first field that parses
 
     def __repr__(self) -> str:
         return f"LazyFields({dict(self)!r})"
 
 
+@dataclass(frozen=True)
+class _Layout:
+    """The group names of a state message, checked once: a server sends the same groups in every
+    state, so a message whose groups start with the same `name ` prefixes needs no name checks."""
+
+    prefixes: tuple[str, ...]  # "angle ", "curLapTime ", ...
+    positions: dict[str, int]  # name -> its group's position
+
+
+_last_layout: _Layout | None = None  # that of the last state read (one value: replacing it is atomic)
+
+
+def _layout_of(groups: list[str]) -> _Layout | None:
+    """The layout of these groups, None unless every name is valid, distinct and followed by a space."""
+    positions: dict[str, int] = {}
+    for position, group in enumerate(groups):
+        name, space, _ = group.partition(" ")
+        if not (space and name.isascii() and name.isidentifier()) or name in positions:
+            return None
+        positions[name] = position
+    return _Layout(tuple(name + " " for name in positions), positions)
+
+
 def read_state(data: bytes | str) -> Mapping[str, list[float]]:
     """`parse_fields` for clients: the same fields, converted lazily (`LazyFields`) when the message
-    is well formed (the fast path's test) with distinct names, else parsed at once."""
+    is well formed (the fast path's test) with distinct names, each followed by a space (what
+    servers send), else parsed at once."""
+    global _last_layout
     text = message_text(data)
     if text.startswith("(") and text.endswith(")"):
-        parts = text[1:-1].split(")(")
-        if text.count("(") == len(parts) == text.count(")"):
-            numbers = {}
-            for part in parts:
-                name, _, rest = part.partition(" ")
-                if not (name.isascii() and name.isidentifier()) or name in numbers:
-                    break
-                numbers[name] = rest
-            else:
-                return LazyFields(numbers)
+        groups = text[1:-1].split(")(")
+        if text.count("(") == len(groups) == text.count(")"):
+            layout = _last_layout
+            if layout is None or len(layout.prefixes) != len(groups) or not all(
+                map(str.startswith, groups, layout.prefixes)
+            ):
+                layout = _layout_of(groups)
+            if layout is not None:
+                _last_layout = layout
+                return LazyFields(groups, layout.positions)
     return parse_fields(text)
 
 

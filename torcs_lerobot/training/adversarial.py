@@ -19,12 +19,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from lerobot_policy_torcs.common.actor import one_hot
 from torch.distributions import kl_divergence
 from tqdm import tqdm
 
 from torcs_lerobot.evaluation.policy_eval import best_assignment_accuracy
-from torcs_lerobot.training.bc_init import initialise_from_demonstrations
+from torcs_lerobot.training.bc_init import demo_posterior_loss, initialise_from_demonstrations, previous_codes
 from torcs_lerobot.training.buffer import Path as RolloutPath
 from torcs_lerobot.training.buffer import PathBuffer, stack_paths, take
 from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
@@ -75,14 +74,15 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     if resume_from is not None:
         state = load_loop_state(resume_from, optimizers)
         log.info("resumed from %s at iteration %d", resume_from, state["iteration"])
-    elif causal:  # the VAE pre-training is the decoder's (the actor's) initialisation
+    elif causal and loop.bc.codes == "vae":  # Directed-InfoGAIL's VAE pre-training initialises the decoder
         pretrain_vae(policy, expert, batch_of, loop, rng)
     else:
-        codes_found = initialise_from_demonstrations(policy, expert, batch_of, loop.bc, k, rng)
+        codes_found = initialise_from_demonstrations(policy, expert, batch_of, loop.bc, k, rng, causal)
         state["demo_codes"] = None if codes_found is None else codes_found.tolist()
     # The demonstrations' inferred codes (bc_init.py) keep anchoring Q during the loop.
     demo_codes = np.asarray(state.get("demo_codes") or [], dtype=np.int64)
     anchor = k > 0 and loop.posterior_demo_weight > 0 and len(demo_codes) == len(expert)
+    demo_previous = previous_codes(demo_codes, expert.episode_index) if anchor and causal else None
 
     # -- Envs and the streams of seeds and codes ----------------------------------------------------
     envs = make_vector_env(cfg.env.task, cfg.env.num_envs, backend=cfg.env.backend, vectorization=cfg.env.vectorization,
@@ -138,10 +138,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
                 loss = loop.posterior_rollout_weight * loss
                 if anchor:
                     rows = rng.integers(0, len(expert), size=loop.posterior_batch)
-                    demos = batch_of(take(expert.observations, rows), expert.actions[rows])
-                    demo_latent = one_hot(torch.as_tensor(demo_codes[rows], device=device), k)
-                    loss = loss + loop.posterior_demo_weight * policy.posterior_loss(
-                        demos, demos["action"], demo_latent
+                    loss = loss + loop.posterior_demo_weight * demo_posterior_loss(
+                        policy, expert, batch_of, demo_codes, demo_previous, k, rows
                     )
                 step(optimizers["posterior"], loss)
                 posterior_loss = float(loss.detach())

@@ -36,25 +36,26 @@ import logging
 import numpy as np
 import torch
 from lerobot_policy_torcs.common.actor import one_hot
-from scipy.optimize import linear_sum_assignment
 from tqdm import tqdm
 
-from torcs_lerobot.envs.torcs_env import ACTION_NAMES
 from torcs_lerobot.training.buffer import take
 from torcs_lerobot.training.expert import ExpertData
 from torcs_lerobot.training.factory import Batcher, load_matching_weights
 from torcs_lerobot.training.optim import step
+from torcs_lerobot.training.segments import STEER, balanced_assignment, balanced_kmeans, lateral_features, segment_codes
 
 log = logging.getLogger(__name__)
 CHUNK = 256  # frames per forward pass in the E-step
 MIN_GAIN = 0.02  # relative drop of the summed action error an E-step must bring to move any code
-STEER = ACTION_NAMES.index("steer")
 
 
-def initialise_from_demonstrations(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng) -> np.ndarray | None:
+def initialise_from_demonstrations(
+    policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng, causal: bool = False
+) -> np.ndarray | None:
     """A torcs_bc checkpoint's matching weights, else `bc.steps` supervised steps: with random codes
-    (policy.forward, the MSE of the official code) or, for a latent policy, codes inferred by EM.
-    Returns the (N,) inferred code of every demonstration frame, None when codes were not inferred."""
+    (policy.forward, the MSE of the official code) or, for a latent policy, inferred codes: one per
+    episode by EM, or for the `causal` model one per frame by segmental k-means. Returns the (N,)
+    inferred code of every demonstration frame, None when codes were not inferred."""
     if bc.checkpoint:
         copied = load_matching_weights(policy, bc.checkpoint)
         log.info("BC initialisation: %d tensors from %s", copied, bc.checkpoint)
@@ -62,7 +63,7 @@ def initialise_from_demonstrations(policy, expert: ExpertData, batch_of: Batcher
     if bc.steps <= 0:
         return None
     if k and bc.codes == "inferred":
-        return fit_latent_bc(policy, expert, batch_of, bc, k, rng)
+        return (fit_subtask_bc if causal else fit_latent_bc)(policy, expert, batch_of, bc, k, rng)
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
     policy.train()
     for _ in tqdm(range(bc.steps), desc="BC initialisation", leave=False):
@@ -72,39 +73,19 @@ def initialise_from_demonstrations(policy, expert: ExpertData, batch_of: Batcher
 
 
 def kmeans_codes(
-    expert: ExpertData, episodes: np.ndarray, k: int, rng: np.random.Generator, mirrored: bool = False, rounds: int = 20
+    expert: ExpertData, episodes: np.ndarray, k: int, rng: np.random.Generator, mirrored: bool = False
 ) -> np.ndarray:
     """(E,) balanced k-means of the episodes' action sequences (cut to the shortest, each action
     dimension scaled by its spread; `mirrored`: each episode's steering negated where it turns right
     overall): the starting point of EM. From random codes the M-step learns a policy that ignores
-    the code, and EM never leaves that symmetric point. Lloyd's iterations are written here (a few
-    lines) because the assignment must stay balanced."""
+    the code, and EM never leaves that symmetric point."""
     sequences = [expert.actions[expert.episode_index == episode] for episode in episodes]
     length = min(map(len, sequences))
     spread = expert.actions.std(axis=0) + 1e-6
     features = np.stack([sequence[:length] / spread for sequence in sequences])
     if mirrored:
         features[..., STEER] *= np.where(features[..., STEER].sum(axis=1, keepdims=True) < 0, -1.0, 1.0)
-    features = features.reshape(len(episodes), -1)
-    codes = balanced_assignment(rng.random((len(episodes), k)))
-    for _ in range(rounds):
-        centres = np.stack([features[codes == code].mean(axis=0) for code in range(k)])
-        new_codes = balanced_assignment(((features[:, None] - centres[None]) ** 2).sum(axis=2))
-        if np.array_equal(new_codes, codes):
-            break
-        codes = new_codes
-    return codes
-
-
-def balanced_assignment(cost: np.ndarray) -> np.ndarray:
-    """(E,) code per episode minimising the summed cost (E, K), each code given to E/K episodes
-    (rounded up): a linear assignment onto K blocks of slots."""
-    n_episodes, k = cost.shape
-    slots = -(-n_episodes // k)
-    rows, columns = linear_sum_assignment(np.repeat(cost, slots, axis=1))
-    codes = np.empty(n_episodes, dtype=np.int64)
-    codes[rows] = columns // slots
-    return codes
+    return balanced_kmeans(features.reshape(len(episodes), -1), k, rng)
 
 
 @torch.no_grad()
@@ -131,14 +112,8 @@ def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng
     steps_per_round = max(1, bc.steps // bc.em_rounds)
     bar = tqdm(total=steps_per_round * bc.em_rounds, desc="BC initialisation (codes by EM)", leave=False)
     for em_round in range(bc.em_rounds):
-        policy.train()
-        for _ in range(steps_per_round):
-            rows = rng.integers(0, len(expert), size=bc.batch_size)
-            batch = batch_of(take(expert.observations, rows), expert.actions[rows])
-            latent = one_hot(torch.as_tensor(episode_code[frame_episode[rows]], device=batch_of.device), k)
-            loss = policy.imitation_error(batch, latent).mean()
-            step(optimizer, loss)
-            bar.update()
+        codes = episode_code[frame_episode]
+        bc_loss = bc_steps(policy, optimizer, expert, batch_of, codes, steps_per_round, bc, k, rng, bar)
         policy.eval()
         costs = episode_costs(policy, expert, batch_of, episodes, k)
         new_code = balanced_assignment(costs)
@@ -147,7 +122,6 @@ def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng
         better = costs[each, new_code].sum() < (1 - MIN_GAIN) * costs[each, episode_code].sum()
         changed = int((new_code != episode_code).sum()) if better else 0
         episode_code = new_code if better else episode_code
-        bc_loss = float(loss.detach())
         bar.set_postfix(loss=f"{bc_loss:.4f}", moved=changed)
         log.info("BC EM round %d: loss %.4f, %d of %d episodes changed code", em_round + 1, bc_loss, changed,
                  len(episodes))  # fmt: skip
@@ -159,14 +133,64 @@ def fit_latent_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng
     return frame_codes
 
 
-def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, rng) -> None:
-    """Cross-entropy steps of Q(c | s, a) on the demonstrations with their inferred codes."""
+def fit_subtask_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rng: np.random.Generator) -> np.ndarray:
+    """causal_infogail: a code per frame by segmental k-means (segments.py, `bc.segments` runs per
+    demonstration), then `bc.steps` BC steps of the decoder (the actor) and `bc.posterior_steps` of
+    the encoder Q(c_t | s_t, a_t, c_{t-1}) on those codes. Returns the (N,) code of every frame."""
+    frame_codes = segment_codes(lateral_features(expert), expert.episode_index, k, bc.segments, rng)
+    log.info("sub-task codes by segmental k-means: %d runs per demonstration, frames per code %s", bc.segments,
+             np.bincount(frame_codes, minlength=k).tolist())  # fmt: skip
+    optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
+    with tqdm(total=bc.steps, desc="BC initialisation (sub-task codes)", leave=False) as bar:
+        bc_steps(policy, optimizer, expert, batch_of, frame_codes, bc.steps, bc, k, rng, bar)
+    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng, previous_codes(frame_codes, expert.episode_index))
+    return frame_codes
+
+
+def bc_steps(policy, optimizer, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, steps: int, bc, k: int,
+             rng: np.random.Generator, bar: tqdm) -> float:  # fmt: skip
+    """`steps` BC steps (squared action error) on demonstration frames with their codes; the last loss."""
+    policy.train()
+    loss = torch.tensor(float("nan"))
+    for _ in range(steps):
+        rows = rng.integers(0, len(expert), size=bc.batch_size)
+        batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+        latent = one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
+        loss = policy.imitation_error(batch, latent).mean()
+        step(optimizer, loss)
+        bar.update()
+    return float(loss.detach())
+
+
+def previous_codes(frame_codes: np.ndarray, episode_index: np.ndarray) -> np.ndarray:
+    """(N,) c_{t-1} of every demonstration frame, -1 at an episode's first frame (no previous code)."""
+    previous = np.concatenate([[-1], frame_codes[:-1]])
+    previous[np.concatenate([[True], episode_index[1:] != episode_index[:-1]])] = -1
+    return previous
+
+
+def demo_posterior_loss(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray,
+                        previous: np.ndarray | None, k: int, rows: np.ndarray) -> torch.Tensor:  # fmt: skip
+    """Q's cross-entropy on the demonstration frames `rows` with their inferred codes (and, for the
+    causal encoder, the previous frame's code: zeros at an episode's start, as in the rollouts)."""
+    batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+    device = batch_of.device
+    latent = one_hot(torch.as_tensor(frame_codes[rows], device=device), k)
+    prev_latent = None
+    if previous is not None:
+        prev = torch.as_tensor(previous[rows], device=device)
+        prev_latent = one_hot(prev.clamp_min(0), k) * (prev >= 0).unsqueeze(1)
+    return policy.posterior_loss(batch, batch["action"], latent, prev_latent)
+
+
+def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, rng,
+                  previous: np.ndarray | None = None) -> None:  # fmt: skip
+    """Cross-entropy steps of Q on the demonstrations with their inferred codes (`previous`: c_{t-1}
+    of the causal encoder, see previous_codes)."""
     if bc.posterior_steps <= 0:
         return
     optimizer = torch.optim.Adam(policy.posterior_parameters(), lr=policy.config.posterior_lr)
     policy.train()
     for _ in tqdm(range(bc.posterior_steps), desc="posterior on the inferred codes", leave=False):
         rows = rng.integers(0, len(expert), size=bc.batch_size)
-        batch = batch_of(take(expert.observations, rows), expert.actions[rows])
-        latent = one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
-        step(optimizer, policy.posterior_loss(batch, batch["action"], latent))
+        step(optimizer, demo_posterior_loss(policy, expert, batch_of, frame_codes, previous, k, rows))

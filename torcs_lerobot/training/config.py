@@ -49,9 +49,12 @@ class BCInitConfig:
     steps: int = 300  # else: supervised steps on the demonstrations before the loop (0 = none)
     batch_size: int = 64
     lr: float = 1e-4
-    # Codes of a latent policy's BC steps: "random" (the official InfoGAIL code) or "inferred" per
-    # demonstration by hard EM, labels unseen (bc_init.py). causal_infogail uses its VAE pre-training.
+    # Codes of a latent policy's BC steps: "random" (the official InfoGAIL code) or "inferred", labels
+    # unseen: per demonstration by hard EM (bc_init.py); for causal_infogail per frame, `segments` runs
+    # per demonstration by segmental k-means (segments.py). causal_infogail also takes "vae":
+    # Directed-InfoGAIL's VAE pre-training (--loop.vae_*) instead of BC steps.
     codes: str = "inferred"
+    segments: int = 2  # causal_infogail: sub-tasks per demonstration (mixed: a pass, then a corner)
     em_rounds: int = 5  # E-steps, spread evenly over `steps`
     # EM's start: k-means of the action sequences "as_recorded" (codes that tell mirror images apart,
     # as pass left / right) or "mirrored" (codes the same in a left- and a right-hand corner, as
@@ -145,8 +148,12 @@ class TorcsTrainConfig:
             raise ValueError(f"--loop.update={self.loop.update}: choose trpo or ppo")
         if self.loop.bc.kmeans not in ("as_recorded", "mirrored"):
             raise ValueError(f"--loop.bc.kmeans={self.loop.bc.kmeans}: choose as_recorded or mirrored")
-        if self.loop.bc.codes not in ("random", "inferred"):
-            raise ValueError(f"--loop.bc.codes={self.loop.bc.codes}: choose random or inferred")
+        causal = self.policy.type == "causal_infogail"
+        if self.loop.bc.codes not in ("random", "inferred", *(("vae",) if causal else ())):
+            raise ValueError(f"--loop.bc.codes={self.loop.bc.codes}: choose random or inferred"
+                             + (" or vae" if causal else " (vae: causal_infogail only)"))  # fmt: skip
+        if self.loop.bc.segments < 1:
+            raise ValueError(f"--loop.bc.segments={self.loop.bc.segments}: give 1 or more runs per demonstration")
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)
