@@ -13,10 +13,11 @@ from _policy_fixtures import IMAGE_SIZE, RECORD_ARGS, pass_datasets, run_console
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.utils.import_utils import register_third_party_plugins
 
-from torcs_lerobot.training.bc_init import balanced_assignment, fit_latent_bc, kmeans_codes
+from torcs_lerobot.training.bc_init import fit_latent_bc, kmeans_codes
 from torcs_lerobot.training.config import BCInitConfig
 from torcs_lerobot.training.expert import load_expert_data
 from torcs_lerobot.training.factory import Batcher, build_policy
+from torcs_lerobot.training.segments import balanced_assignment
 
 
 def test_balanced_assignment_is_the_cheapest_with_equal_counts():

@@ -26,7 +26,10 @@ user's prior; the likelihood cannot choose: on 80 turn demonstrations, EM from e
 with the same summed action error (4.188 as recorded, 4.175 mirrored).
 
 This is the clustering step that Directed-InfoGAIL (Sharma et al. 2019) does with its VAE
-pre-training, with InfoGAIL's one code per episode. The datasets' `latent_label` is never read.
+pre-training, with InfoGAIL's one code per episode. For the causal model, whose code changes within
+an episode, the codes of the frames come from a segmental k-means instead (segments.py,
+`fit_subtask_bc`), and the encoder Q(c_t | s_t, a_t, c_{t-1}) is fitted with the previous frame's
+code. The datasets' `latent_label` is never read.
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ from torcs_lerobot.training.buffer import take
 from torcs_lerobot.training.expert import ExpertData
 from torcs_lerobot.training.factory import Batcher, load_matching_weights
 from torcs_lerobot.training.optim import step
-from torcs_lerobot.training.segments import STEER, balanced_assignment, balanced_kmeans, lateral_features, segment_codes
+from torcs_lerobot.training.segments import STEER, balanced_assignment, balanced_kmeans, segment_codes, segment_features
 
 log = logging.getLogger(__name__)
 CHUNK = 256  # frames per forward pass in the E-step
@@ -137,7 +140,7 @@ def fit_subtask_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rn
     """causal_infogail: a code per frame by segmental k-means (segments.py, `bc.segments` runs per
     demonstration), then `bc.steps` BC steps of the decoder (the actor) and `bc.posterior_steps` of
     the encoder Q(c_t | s_t, a_t, c_{t-1}) on those codes. Returns the (N,) code of every frame."""
-    frame_codes = segment_codes(lateral_features(expert), expert.episode_index, k, bc.segments, rng)
+    frame_codes = segment_codes(segment_features(expert), expert.episode_index, k, bc.segments, rng)
     log.info("sub-task codes by segmental k-means: %d runs per demonstration, frames per code %s", bc.segments,
              np.bincount(frame_codes, minlength=k).tolist())  # fmt: skip
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)

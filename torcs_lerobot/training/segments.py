@@ -12,9 +12,10 @@ how the car moves sideways instead:
             segments   per demonstration, the cut points and codes (consecutive codes differ)
                        that fit the templates best: a dynamic programme over the cut points
 
-The features are the steering and the lateral position on the track (SCR's `trackPos`, from
-`observation.sensors` where a dataset has it): passing on one side or taking a lane is sideways
-motion, and a template aligned to its segment's start tells an overtaking swing from a lane
+The features are the steering, the lateral position on the track (SCR's `trackPos`) and the
+distance to the nearest other car (SCR's `opponents`), the last two from `observation.sensors` where
+a dataset has it: passing on one side or taking a lane is sideways motion, a pass happens around the
+car ahead, and a template aligned to its segment's start tells an overtaking swing from a lane
 change. The number of segments per demonstration is the user's prior (the mixed task has two
 sub-tasks per run). Hand-written because no library fits aligned templates with cut points.
 """
@@ -55,13 +56,17 @@ def balanced_assignment(cost: np.ndarray) -> np.ndarray:
     return codes
 
 
-def lateral_features(expert: ExpertData) -> np.ndarray:
-    """(N, F) per frame: the steering and, where the dataset records SCR's sensors, `trackPos`; each
-    scaled by its spread."""
+def segment_features(expert: ExpertData) -> np.ndarray:
+    """(N, F) per frame: the steering and, where the dataset records SCR's sensors, `trackPos` and the
+    distance to the nearest other car (the least of the 36 `opponents` ranges); each scaled by its
+    spread."""
     columns = [expert.actions[:, STEER]]
     names = expert.meta.features.get(SENSORS_KEY, {}).get("names") or []
     if SENSORS_KEY in expert.observations and "trackPos" in names:
-        columns.append(expert.observations[SENSORS_KEY][:, names.index("trackPos")])
+        sensors = expert.observations[SENSORS_KEY]
+        columns.append(sensors[:, names.index("trackPos")])
+        opponents = [i for i, name in enumerate(names) if name.startswith("opponents_")]
+        columns.append(sensors[:, opponents].min(axis=1))
     features = np.stack(columns, axis=1).astype(np.float64)
     return features / (features.std(axis=0) + 1e-6)
 
