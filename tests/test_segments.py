@@ -75,6 +75,11 @@ def test_segment_codes_refuse_demonstrations_too_short_for_the_runs():
         segment_codes(np.zeros((12, 1)), np.zeros(12, dtype=int), k=2, segments=4, rng=np.random.default_rng(0))
 
 
+def test_segment_codes_refuse_fewer_pieces_than_codes():
+    with pytest.raises(ValueError, match="2 demonstration pieces to cluster into 4 codes: record more"):
+        segment_codes(np.zeros((20, 1)), np.zeros(20, dtype=int), k=4, segments=2, rng=np.random.default_rng(0))
+
+
 def test_previous_codes_start_each_episode_without_one():
     codes = np.array([0, 0, 1, 1, 1])
     assert previous_codes(codes, np.array([0, 0, 0, 1, 1])).tolist() == [-1, 0, 0, -1, 1]

@@ -149,7 +149,7 @@ def test_causal_infogail_with_the_vae_pretraining(mixed_dataset, tmp_path):
     out = tmp_path / "run"
     result = run_console("torcs-train", *common("causal_infogail", mixed_dataset, out), "--env.task=mixed",
                          "--loop.bc.codes=vae", "--env.vectorization=sync", *TINY_NETS, *TINY_LOOP)  # fmt: skip
-    assert "segmental k-means" not in result.stderr
+    assert "VAE pre-training" in result.stderr and "segmental k-means" not in result.stderr
     assert len(metrics_of(out)) == 2
     assert json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())["demo_codes"] is None
 

@@ -35,6 +35,9 @@ SENSORS_KEY = "observation.sensors"
 def balanced_kmeans(features: np.ndarray, k: int, rng: np.random.Generator, rounds: int = 20) -> np.ndarray:
     """(E,) Lloyd's k-means of (E, F) features from a random balanced start, every cluster kept at
     E/K members (rounded up). Written here (a few lines) because the assignment must stay balanced."""
+    if len(features) < k:
+        raise ValueError(f"{len(features)} demonstration pieces to cluster into {k} codes: record more "
+                         "demonstrations or give fewer codes (--policy.latent_dim)")  # fmt: skip
     codes = balanced_assignment(rng.random((len(features), k)))
     for _ in range(rounds):
         centres = np.stack([features[codes == code].mean(axis=0) for code in range(k)])
