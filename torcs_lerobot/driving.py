@@ -114,11 +114,14 @@ def no_events() -> StepEvents:
     return StepEvents(car_collision=False, wall_collision=False, damage_delta=0.0, off_track=False)
 
 
-def merge_events(first: StepEvents, second: StepEvents) -> StepEvents:
-    """Events of two consecutive control steps seen as one env step."""
+def merge_events(*events: StepEvents) -> StepEvents:
+    """Events of consecutive control steps seen as one env step (merged once, not pairwise: a 10 Hz
+    env step holds 5 control steps)."""
+    if len(events) == 1:
+        return events[0]
     return StepEvents(
-        car_collision=first.car_collision or second.car_collision,
-        wall_collision=first.wall_collision or second.wall_collision,
-        damage_delta=first.damage_delta + second.damage_delta,
-        off_track=first.off_track or second.off_track,
+        car_collision=any(e.car_collision for e in events),
+        wall_collision=any(e.wall_collision for e in events),
+        damage_delta=sum(e.damage_delta for e in events),
+        off_track=any(e.off_track for e in events),
     )

@@ -41,10 +41,7 @@ class EmbeddedBackend:
         if sim is None:
             raise RuntimeError("call reset(scenario) before step()")
         self._freeze_last_view()
-        events = sim.step(control)
-        for _ in range(steps - 1):
-            events = merge_events(events, sim.step(control))
-        return self._view(events)
+        return self._view(merge_events(*[sim.step(control) for _ in range(steps)]))
 
     def close(self) -> None:
         self._freeze_last_view()

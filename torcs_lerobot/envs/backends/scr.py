@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView, merge_events
 from torcs_lerobot.envs.backends.lazy import LazyView
 from torcs_lerobot.scr import ScrClient
 from torcs_lerobot.scr.codec import LazyFields
@@ -86,40 +86,35 @@ class ScrBackend:
         self._steps = 0
         self._race_start = fields["raceTime"][0] if "raceTime" in fields else None
         self._damage = _scalar(fields, "damage")
-        return self._view(fields, StepEvents(*self._events(fields)))
+        return self._view(fields, self._events(fields))
 
     def step(self, control: CarControl) -> DrivingView:
         """One control step; `gear=None` is shifted by the client's automatic gearbox."""
         return self.hold(control, 1)
 
     def hold(self, control: CarControl, steps: int) -> DrivingView:
-        """`steps` control steps of `control`: the states in between give only their events, merged
-        as `merge_events` merges them (one `StepEvents` per env step, not one per control step)."""
+        """`steps` control steps of `control`: the states in between give only their events."""
         if not self._connected:
             raise RuntimeError("call reset() before step(): the SCR client has not identified yet")
-        fields = self.client.step(control)
-        self._steps += 1
-        car, wall, damage_delta, off = self._events(fields)
-        for _ in range(steps - 1):
+        events = []
+        for _ in range(steps):
             fields = self.client.step(control)
             self._steps += 1
-            more_car, more_wall, more_damage, more_off = self._events(fields)
-            car, wall, off = car or more_car, wall or more_wall, off or more_off
-            damage_delta += more_damage
-        return self._view(fields, StepEvents(car, wall, damage_delta, off))
+            events.append(self._events(fields))
+        return self._view(fields, merge_events(*events))
 
     def close(self) -> None:
         self.client.close()
         self._connected = False
 
-    def _events(self, fields: Mapping[str, list[float]]) -> tuple[bool, bool, float, bool]:
-        """What happened in the step that led to this state, as `StepEvents`' fields in order (a few
-        fields; the damage since the last state)."""
+    def _events(self, fields: Mapping[str, list[float]]) -> StepEvents:
+        """What happened in the step that led to this state (a few fields; the damage since the last)."""
         damage = _scalar(fields, "damage")
         damage_delta, self._damage = float(damage - self._damage), damage
         hit = damage_delta > 0.0
         near_car = hit and bool(sensor_vector(fields)[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
-        return near_car, hit and not near_car, damage_delta, abs(float(_scalar(fields, "trackPos"))) > 1.0
+        return StepEvents(car_collision=near_car, wall_collision=hit and not near_car, damage_delta=damage_delta,
+                          off_track=abs(float(_scalar(fields, "trackPos"))) > 1.0)
 
     def _view(self, fields: Mapping[str, list[float]], events: StepEvents) -> DrivingView:
         """The sensor vector, poses and dims only if read (`LazyView`, and the client converts only
