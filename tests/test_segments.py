@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from torcs_lerobot.evaluation.policy_eval import best_assignment_accuracy
-from torcs_lerobot.training.bc_init import previous_codes
+from torcs_lerobot.training.bc_init import previous_demo_latents
 from torcs_lerobot.training.config import AdversarialLoopConfig, BCInitConfig, ExpertDatasetConfig, TorcsTrainConfig
 from torcs_lerobot.training.segments import best_segmentation, fit_templates, segment_codes
 
@@ -80,9 +80,10 @@ def test_segment_codes_refuse_fewer_pieces_than_codes():
         segment_codes(np.zeros((20, 1)), np.zeros(20, dtype=int), k=4, segments=2, rng=np.random.default_rng(0))
 
 
-def test_previous_codes_start_each_episode_without_one():
+def test_previous_demo_latents_start_each_episode_without_a_code():
     codes = np.array([0, 0, 1, 1, 1])
-    assert previous_codes(codes, np.array([0, 0, 0, 1, 1])).tolist() == [-1, 0, 0, -1, 1]
+    previous = previous_demo_latents(codes, np.array([0, 0, 0, 1, 1]), 2)
+    assert previous.tolist() == [[0, 0], [1, 0], [1, 0], [0, 0], [0, 1]]  # zeros: no previous code
 
 
 @pytest.mark.parametrize(

@@ -23,7 +23,7 @@ from torch.distributions import kl_divergence
 from tqdm import tqdm
 
 from torcs_lerobot.evaluation.policy_eval import best_assignment_accuracy
-from torcs_lerobot.training.bc_init import demo_posterior_loss, initialise_from_demonstrations, previous_codes
+from torcs_lerobot.training.bc_init import demo_posterior_loss, initialise_from_demonstrations, previous_demo_latents
 from torcs_lerobot.training.buffer import Path as RolloutPath
 from torcs_lerobot.training.buffer import PathBuffer, stack_paths, take
 from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
@@ -82,7 +82,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     # The demonstrations' inferred codes (bc_init.py) keep anchoring Q during the loop.
     demo_codes = np.asarray(state.get("demo_codes") or [], dtype=np.int64)
     anchor = k > 0 and loop.posterior_demo_weight > 0 and len(demo_codes) == len(expert)
-    demo_previous = previous_codes(demo_codes, expert.episode_index) if anchor and causal else None
+    demo_previous = previous_demo_latents(demo_codes, expert.episode_index, k) if anchor and causal else None
 
     # -- Envs and the streams of seeds and codes ----------------------------------------------------
     envs = make_vector_env(cfg.env.task, cfg.env.num_envs, backend=cfg.env.backend, vectorization=cfg.env.vectorization,

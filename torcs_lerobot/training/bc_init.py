@@ -146,7 +146,8 @@ def fit_subtask_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rn
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)
     with tqdm(total=bc.steps, desc="BC initialisation (sub-task codes)", leave=False) as bar:
         bc_steps(policy, optimizer, expert, batch_of, frame_codes, bc.steps, bc, k, rng, bar)
-    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng, previous_codes(frame_codes, expert.episode_index))
+    previous = previous_demo_latents(frame_codes, expert.episode_index, k)
+    fit_posterior(policy, expert, batch_of, frame_codes, bc, k, rng, previous)
     return frame_codes
 
 
@@ -165,31 +166,29 @@ def bc_steps(policy, optimizer, expert: ExpertData, batch_of: Batcher, frame_cod
     return float(loss.detach())
 
 
-def previous_codes(frame_codes: np.ndarray, episode_index: np.ndarray) -> np.ndarray:
-    """(N,) c_{t-1} of every demonstration frame, -1 at an episode's first frame (no previous code)."""
-    previous = np.concatenate([[-1], frame_codes[:-1]])
-    previous[np.concatenate([[True], episode_index[1:] != episode_index[:-1]])] = -1
+def previous_demo_latents(frame_codes: np.ndarray, episode_index: np.ndarray, k: int) -> np.ndarray:
+    """(N, K) one-hot c_{t-1} of every demonstration frame, zeros at an episode's first frame (as the
+    rollouts' `adversarial.previous_latents_of`)."""
+    previous = np.zeros((len(frame_codes), k), dtype=np.float32)
+    follows = np.flatnonzero(episode_index[1:] == episode_index[:-1]) + 1  # frames with a frame before
+    previous[follows, frame_codes[follows - 1]] = 1.0
     return previous
 
 
 def demo_posterior_loss(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray,
                         previous: np.ndarray | None, k: int, rows: np.ndarray) -> torch.Tensor:  # fmt: skip
     """Q's cross-entropy on the demonstration frames `rows` with their inferred codes (and, for the
-    causal encoder, the previous frame's code: zeros at an episode's start, as in the rollouts)."""
+    causal encoder, `previous`: the previous frame's code, see previous_demo_latents)."""
     batch = batch_of(take(expert.observations, rows), expert.actions[rows])
-    device = batch_of.device
-    latent = one_hot(torch.as_tensor(frame_codes[rows], device=device), k)
-    prev_latent = None
-    if previous is not None:
-        prev = torch.as_tensor(previous[rows], device=device)
-        prev_latent = one_hot(prev.clamp_min(0), k) * (prev >= 0).unsqueeze(1)
+    latent = one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
+    prev_latent = None if previous is None else torch.as_tensor(previous[rows], device=batch_of.device)
     return policy.posterior_loss(batch, batch["action"], latent, prev_latent)
 
 
 def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, rng,
                   previous: np.ndarray | None = None) -> None:  # fmt: skip
     """Cross-entropy steps of Q on the demonstrations with their inferred codes (`previous`: c_{t-1}
-    of the causal encoder, see previous_codes)."""
+    of the causal encoder, see previous_demo_latents)."""
     if bc.posterior_steps <= 0:
         return
     optimizer = torch.optim.Adam(policy.posterior_parameters(), lr=policy.config.posterior_lr)

@@ -152,12 +152,12 @@ def best_segmentation(
     # best[j][e, c]: least cost of j+1 runs covering frames 0..e-1, the last with code c
     best = [cost[:, 0, :].T]
     back = []
+    others = [np.delete(np.arange(k), code) for code in range(k)]  # the codes a run of c may follow
     for _ in range(1, segments):
         previous = best[-1]  # (n+1, K) at the run's start s
-        # the previous run's best code other than c: (n+1, K)
-        excluding = np.stack([np.delete(previous, code, axis=1).min(axis=1) for code in range(k)], axis=1)
-        which = np.stack([np.delete(np.arange(k), code)[np.delete(previous, code, axis=1).argmin(axis=1)]
-                          for code in range(k)], axis=1)  # fmt: skip
+        # which[s, c]: the previous run's best code other than c, and its cost
+        which = np.stack([others[code][previous[:, others[code]].argmin(axis=1)] for code in range(k)], axis=1)
+        excluding = np.take_along_axis(previous, which, axis=1)
         total = excluding.T[:, :, None] + cost  # (K, s, e)
         start = total.argmin(axis=1)  # (K, e)
         best.append(np.take_along_axis(total, start[:, None, :], axis=1)[:, 0, :].T)
