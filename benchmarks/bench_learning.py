@@ -63,8 +63,11 @@ RUNS = {
     "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP + DEMO_Q),
     # the official code's turn reward: 1.2 + 0.2 D + log Q; codes that mean the same lane in left- and
     # right-hand corners (the mirrored k-means start, bc_init.py)
+    # The 19 track range finders join the auxiliary vector: the corner ahead, whose direction decides which
+    # lane is inside, lies within about 2 pixel rows of the horizon of the 56x100 camera (docs/training.md).
     "infogail_turn": ("infogail", "turn", SMALL_NETS + LOOP + DEMO_Q + (
-        "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored")),
+        "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored",
+        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]")),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
     # 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane), a code per frame found by

@@ -316,3 +316,30 @@ def test_constant_state_columns_stay_bounded_after_normalisation(dataset, raw_ba
     batch[STATE_KEY][:, constant] += 1.0  # one unit away from what the demonstrations always held
     state = preprocessor(batch)[STATE_KEY]
     torch.testing.assert_close(state[:, constant], torch.full_like(state[:, constant], 1.0 / MIN_STATE_STD))
+
+
+def test_state_sensors_join_the_auxiliary_vector_normalised(dataset, raw_batch, tmp_path):
+    """--policy.state_sensors appends named SCR variables, standardised, to observation.state; the
+    processor saves and loads with the policy, and an unknown name is one clear error."""
+    from lerobot.processor import PolicyProcessorPipeline
+    from torcs_lerobot.sim import SCR_VECTOR_NAMES
+
+    names = ("track_9", "trackPos", "angle")
+    policy, preprocessor, _ = build("infogail", dataset, latent_dim=2, state_sensors=names)
+    assert set(policy.config.input_features) == {IMAGE_KEY, STATE_KEY, SENSORS_KEY}
+    assert policy.config.state_dim == raw_batch[STATE_KEY].shape[1] + len(names)
+    batch = preprocessor(clone(raw_batch))
+    assert SENSORS_KEY not in batch and batch[STATE_KEY].shape == (16, policy.config.state_dim)
+    stats = dataset.meta.stats[SENSORS_KEY]
+    columns = [SCR_VECTOR_NAMES.index(name) for name in names]
+    mean, std = (torch.as_tensor(stats[k], dtype=torch.float32)[columns] for k in ("mean", "std"))
+    expected = (raw_batch[SENSORS_KEY][:, columns] - mean) / torch.clamp(std, min=0.1)
+    torch.testing.assert_close(batch[STATE_KEY][:, -len(names):], expected, rtol=1e-4, atol=1e-4)
+    with torch.no_grad():
+        assert policy.select_action(batch).shape == (16, 3)
+
+    preprocessor.save_pretrained(tmp_path, config_filename="pre.json")
+    loaded = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="pre.json")
+    torch.testing.assert_close(loaded(clone(raw_batch))[STATE_KEY], batch[STATE_KEY])
+    with pytest.raises(ValueError, match=r"state_sensors: \['track_99'\] are not SCR variables"):
+        build("infogail", dataset, state_sensors=("track_99",))

@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 
+from torcs_lerobot.sim import SCR_VECTOR_NAMES
+
 IMAGE_KEY = "observation.image"
 STATE_KEY = "observation.state"
 SENSORS_KEY = "observation.sensors"
@@ -42,6 +44,11 @@ class TorcsPolicyConfig(PreTrainedConfig):
     # The keys this type reads; every other key is dropped by the preprocessor.
     def input_keys(self) -> tuple[str, ...]:
         return (IMAGE_KEY, STATE_KEY)
+
+    @property
+    def sensor_indices(self) -> list[int]:
+        """Columns of observation.sensors appended to observation.state by the preprocessor (none here)."""
+        return []
 
     @property
     def observation_delta_indices(self) -> None:
@@ -94,6 +101,11 @@ class VisualPolicyConfig(TorcsPolicyConfig):
     latent_dim: int = 0
     # Fixed code index for evaluation; None samples one per episode (recorded in policy.current_latent).
     latent_code: int | None = None
+    # SCR variables (names of torcs_lerobot.sim.SCR_VECTOR_NAMES) taken from observation.sensors and
+    # appended to the auxiliary vector after normalisation. () keeps InfoGAIL's inputs (image + 10-d).
+    # E.g. the 19 `track_*` range finders: a corner 30 m ahead lies within about 2 pixel rows of the
+    # horizon in a 56x100 driver's-eye camera, so its direction cannot be read from the image alone.
+    state_sensors: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -106,6 +118,18 @@ class VisualPolicyConfig(TorcsPolicyConfig):
             raise ValueError(
                 f"bad --policy.latent_code={self.latent_code}: give an index in 0..{self.latent_dim - 1} or null"
             )
+        unknown = [name for name in self.state_sensors if name not in SCR_VECTOR_NAMES]
+        if unknown:
+            raise ValueError(f"bad --policy.state_sensors: {unknown} are not SCR variables; choose from "
+                             f"{', '.join(SCR_VECTOR_NAMES)}")
+
+    def input_keys(self) -> tuple[str, ...]:
+        return (*super().input_keys(), SENSORS_KEY) if self.state_sensors else super().input_keys()
+
+    @property
+    def sensor_indices(self) -> list[int]:
+        """Where `state_sensors` sit in observation.sensors."""
+        return [SCR_VECTOR_NAMES.index(name) for name in self.state_sensors]
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
@@ -113,7 +137,8 @@ class VisualPolicyConfig(TorcsPolicyConfig):
 
     @property
     def state_dim(self) -> int:
-        return int(self.input_features[STATE_KEY].shape[0])
+        """The auxiliary vector the networks see: observation.state, then the `state_sensors`."""
+        return int(self.input_features[STATE_KEY].shape[0]) + len(self.state_sensors)
 
 
 @dataclass

@@ -17,9 +17,10 @@ from lerobot.lerobot_types import TransitionKey
 from lerobot.processor import PolicyProcessorPipeline, ProcessorStep, ProcessorStepRegistry
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
-from lerobot_policy_torcs.common.config import TorcsPolicyConfig
+from lerobot_policy_torcs.common.config import SENSORS_KEY, STATE_KEY, TorcsPolicyConfig
 
 KEEP_DECLARED_INPUTS = "torcs_keep_declared_inputs"
+APPEND_SENSORS = "torcs_append_sensors_to_state"
 MIN_STATE_STD = 0.1  # in the state's own units (km/h, action units, damage points)
 
 
@@ -49,15 +50,47 @@ class KeepDeclaredInputsStep(ProcessorStep):
         return {**features, PipelineFeatureType.OBSERVATION: {k: v for k, v in observation.items() if k in self.keys}}
 
 
+@ProcessorStepRegistry.register(APPEND_SENSORS)
+@dataclass
+class AppendSensorsToStateStep(ProcessorStep):
+    """Append the normalised observation.sensors columns `indices` to observation.state and drop the
+    rest of observation.sensors, so that every network reads one auxiliary vector (`state_sensors`)."""
+
+    indices: list[int] = field(default_factory=list)
+
+    def __call__(self, transition: dict) -> dict:
+        out = dict(transition)
+        observation = dict(out[TransitionKey.OBSERVATION])
+        sensors = observation.pop(SENSORS_KEY)
+        observation[STATE_KEY] = torch.cat([observation[STATE_KEY], sensors[..., self.indices]], dim=-1)
+        out[TransitionKey.OBSERVATION] = observation
+        return out
+
+    def get_config(self) -> dict[str, Any]:
+        return {"indices": list(self.indices)}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        observation = dict(features.get(PipelineFeatureType.OBSERVATION, {}))
+        observation.pop(SENSORS_KEY, None)
+        if STATE_KEY in observation:
+            state = observation[STATE_KEY]
+            observation[STATE_KEY] = PolicyFeature(type=state.type, shape=(state.shape[0] + len(self.indices),))
+        return {**features, PipelineFeatureType.OBSERVATION: observation}
+
+
 def make_torcs_pre_post_processors(
     config: TorcsPolicyConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
 ) -> tuple[PolicyProcessorPipeline, PolicyProcessorPipeline]:
-    """rename -> keep declared inputs -> batch -> device -> normalise; unnormalise -> cpu."""
+    """rename -> keep declared inputs -> batch -> device -> normalise (-> append `state_sensors` to the
+    state); unnormalise -> cpu."""
     config.validate_features()
     steps = make_default_policy_processor_steps(config, floor_state_std(config, dataset_stats))
     keep = KeepDeclaredInputsStep(keys=list(config.input_features))
+    append = [AppendSensorsToStateStep(config.sensor_indices)] if config.sensor_indices else []
     return make_policy_processor_pipelines(
-        input_steps=[steps.rename_observations, keep, steps.add_batch_dim, steps.to_device, steps.normalize],
+        input_steps=[steps.rename_observations, keep, steps.add_batch_dim, steps.to_device, steps.normalize, *append],
         output_steps=[steps.unnormalize, steps.to_cpu],
     )
 
