@@ -228,6 +228,30 @@ def test_causal_vae_pretraining_falls_and_codes_are_chosen_online(dataset):
     assert torch.equal(policy.choose_latent(step, first).sum(1), torch.ones(b))
 
 
+def test_causal_posterior_training_swaps_previous_codes_only_where_there_is_one(dataset, raw_batch):
+    """previous_code_noise replaces some c_{t-1} by random codes while Q is fitted (train mode), never
+    an episode start's zeros and never in eval mode."""
+    policy, preprocessor, _ = build("causal_infogail", dataset, previous_code_noise=0.9)
+    batch = preprocessor(clone(raw_batch))
+    latent = one_hot_rows(raw_batch["latent_label"].flatten(), 2)
+    previous = one_hot_rows(1 - raw_batch["latent_label"].flatten(), 2)
+    starts = torch.zeros_like(previous)
+    with torch.no_grad():
+        policy.eval()
+        exact = policy.posterior_loss(batch, batch[ACTION_KEY], latent, previous)
+        at_start = policy.posterior_loss(batch, batch[ACTION_KEY], latent, starts)
+        policy.train()
+        noisy = [policy.posterior_loss(batch, batch[ACTION_KEY], latent, previous) for _ in range(3)]
+        assert torch.equal(policy.posterior_loss(batch, batch[ACTION_KEY], latent, starts), at_start)
+    assert all(not torch.equal(loss, exact) for loss in noisy)
+    with pytest.raises(ValueError, match="previous_code_noise"):
+        build("causal_infogail", dataset, previous_code_noise=1.0)
+
+
+def one_hot_rows(index: torch.Tensor, k: int) -> torch.Tensor:
+    return torch.nn.functional.one_hot(index.long(), k).float()
+
+
 def test_ddpg_reads_the_29_variables_by_name_and_updates_targets(dataset, raw_batch):
     from torcs_lerobot.sim import SCR_VECTOR_NAMES
 

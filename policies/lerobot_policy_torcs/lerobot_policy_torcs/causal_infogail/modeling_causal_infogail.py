@@ -34,6 +34,17 @@ class CausalInfoGAILPolicy(InfoGAILPolicy):
             prev_latent = action.new_zeros(len(action), self.config.latent_dim)
         return self.posterior(batch[IMAGE_KEY], batch[STATE_KEY], action, prev_latent)
 
+    def posterior_loss(self, batch: dict[str, Tensor], action: Tensor, latent: Tensor, prev_latent=None) -> Tensor:
+        """Q's cross-entropy; in training, `previous_code_noise` of the rows that have a c_{t-1} get a
+        random code instead, so that Q reads the switch from s_t and a_t rather than copying c_{t-1}."""
+        noise = self.config.previous_code_noise
+        if self.training and noise > 0 and prev_latent is not None:
+            k = self.config.latent_dim
+            swap = (torch.rand(len(prev_latent), device=prev_latent.device) < noise) & (prev_latent.sum(dim=1) > 0)
+            random_codes = one_hot(torch.randint(0, k, (len(prev_latent),), device=prev_latent.device), k)
+            prev_latent = torch.where(swap[:, None], random_codes, prev_latent)
+        return super().posterior_loss(batch, action, latent, prev_latent)
+
     # -- online code choice ---------------------------------------------------------------------
     @torch.no_grad()
     def choose_latent(self, batch: dict[str, Tensor], prev_latent: Tensor | None) -> Tensor:
