@@ -29,8 +29,9 @@ RESULTS = Path(__file__).parent / "results"
 BIN = Path(sys.executable).parent
 IMAGE = (56, 100)
 TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 15))  # wall budget of a training run
-MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0,  # runs with their own budget: 500-frame rollouts,
-           "infogail_turn": 25.0}  # and turn, still improving at 15 minutes (code -> behaviour 0.6-0.7 in training)
+# Runs with their own budget: 500-frame rollouts, and turn, still improving at 15 minutes (code -> behaviour
+# 0.6-0.7 in training).
+MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0, "infogail_turn": 25.0, "infogail_turn_sensors": 25.0}
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
 # Demonstrations per setting: 40 (the official InfoGAIL code has 80 per task; 10, the default of
@@ -54,6 +55,10 @@ LOOP = loop_args()
 # well, it followed a collapse (training seed 3: both codes passed right, Q on demonstrations 0.92).
 DEMO_Q = ("--loop.posterior_rollout_weight=0",)
 BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
+# the official code's turn reward: 1.2 + 0.2 D + log Q; codes that mean the same lane in left- and
+# right-hand corners (the mirrored k-means start, bc_init.py)
+TURN = SMALL_NETS + LOOP + DEMO_Q + (
+    "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored")
 TRAFFIC = (*SMALL_NETS, *loop_args(paths=4), "--env.max_frames=500")  # 500-frame rollouts: 4 per iteration
 # run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
 RUNS = {
@@ -61,13 +66,12 @@ RUNS = {
     "bc_traffic": ("torcs_bc", "traffic", BC),
     "bc_mixed": ("torcs_bc", "mixed", BC),
     "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP + DEMO_Q),
-    # the official code's turn reward: 1.2 + 0.2 D + log Q; codes that mean the same lane in left- and
-    # right-hand corners (the mirrored k-means start, bc_init.py)
-    # The 19 track range finders join the auxiliary vector: the corner ahead, whose direction decides which
-    # lane is inside, lies within about 2 pixel rows of the horizon of the 56x100 camera (docs/training.md).
-    "infogail_turn": ("infogail", "turn", SMALL_NETS + LOOP + DEMO_Q + (
-        "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored",
-        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]")),
+    "infogail_turn": ("infogail", "turn", TURN),
+    # The same with the 19 track range finders in the auxiliary vector: the corner ahead, whose direction
+    # decides which lane is the inside one, lies within about 2 pixel rows of the horizon of the 56x100
+    # camera (docs/training.md). It did not help: code -> behaviour 0.75 as without.
+    "infogail_turn_sensors": ("infogail", "turn", TURN + (
+        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]",)),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
     # 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane), a code per frame found by
@@ -82,6 +86,7 @@ RUNS = {
 TARGETS = {
     "infogail_pass": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
     "infogail_turn": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
+    "infogail_turn_sensors": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
     "causal_infogail_mixed": {"subtask_accuracy_per_frame": 0.90},
 }
 PAPER = {"infogail_pass": {"posterior_accuracy_expert_pairs": 0.819, "supervised_cnn": 0.908},

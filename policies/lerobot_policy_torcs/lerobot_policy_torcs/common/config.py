@@ -10,7 +10,6 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
-
 from torcs_lerobot.sim import SCR_VECTOR_NAMES
 
 IMAGE_KEY = "observation.image"
