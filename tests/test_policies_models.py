@@ -346,6 +346,7 @@ def test_state_sensors_join_the_auxiliary_vector_normalised(dataset, raw_batch, 
     """--policy.state_sensors appends named SCR variables, standardised, to observation.state; the
     processor saves and loads with the policy, and an unknown name is one clear error."""
     from lerobot.processor import PolicyProcessorPipeline
+
     from torcs_lerobot.sim import SCR_VECTOR_NAMES
 
     names = ("track_9", "trackPos", "angle")

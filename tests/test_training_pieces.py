@@ -11,7 +11,7 @@ from torcs_lerobot.training.buffer import Path, PathBuffer, stack_paths
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import RewardConfig, adversarial_reward, log_posterior
-from torcs_lerobot.training.rollout import rollout_seeds
+from torcs_lerobot.training.rollout import next_training_seed, rollout_seeds
 from torcs_lerobot.training.trpo import TrpoConfig, conjugate_gradient, trpo_step
 
 
@@ -132,6 +132,7 @@ def test_path_buffer_keeps_the_most_recent_paths():
 def test_rollout_seeds_repeat_each_seed_and_stay_in_the_training_seeds():
     last = TRAIN_SEEDS.stop - 1
     stream = rollout_seeds(last - 1, repeat=2)
-    assert [next(stream) for _ in range(6)] == [last - 1, last - 1, last, last, last - 1, last - 1]
+    assert [next(stream) for _ in range(6)] == [last - 1, last - 1, last, last, 0, 0]
+    assert next_training_seed(last) == TRAIN_SEEDS.start  # what a checkpoint records after the last seed
     with pytest.raises(ValueError, match="outside TRAIN_SEEDS"):
         next(rollout_seeds(TRAIN_SEEDS.stop))

@@ -35,7 +35,7 @@ from torcs_lerobot.training.metrics import MetricsLog, log_episodes
 from torcs_lerobot.training.optim import step
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import adversarial_reward, log_posterior
-from torcs_lerobot.training.rollout import collect_paths, make_vector_env, rollout_seeds
+from torcs_lerobot.training.rollout import collect_paths, make_vector_env, next_training_seed, rollout_seeds
 from torcs_lerobot.training.trpo import trpo_step
 
 log = logging.getLogger(__name__)
@@ -106,7 +106,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         n_paths = loop.first_paths if iteration == 0 else loop.paths_per_iteration
         paths = collect_paths(envs, act, n_paths, seeds, codes, k)
         state["episodes"] += len(paths)
-        state["next_seed"] = max(path.seed for path in paths) + 1
+        state["next_seed"] = next_training_seed(max(path.seed for path in paths))
         buffer.add(paths)
         log_episodes(out, iteration + 1, paths)
         policy.train()

@@ -23,7 +23,7 @@ from torcs_lerobot.training.expert import load_dataset_meta
 from torcs_lerobot.training.factory import Batcher, build_policy
 from torcs_lerobot.training.metrics import MetricsLog
 from torcs_lerobot.training.optim import step
-from torcs_lerobot.training.rollout import make_vector_env, policy_observations, rollout_seeds
+from torcs_lerobot.training.rollout import make_vector_env, next_training_seed, policy_observations, rollout_seeds
 
 log = logging.getLogger(__name__)
 KEYS = ("observation.state", "observation.sensors")  # DDPG sees no image: the env renders none
@@ -109,7 +109,7 @@ def train_ddpg(cfg: TorcsTrainConfig) -> Path:
                 episode_return[i] = 0.0
                 episode_seeds[i] = next(seeds)
                 state["episodes"] += 1
-            state["next_seed"] = max(episode_seeds) + 1
+            state["next_seed"] = next_training_seed(int(max(episode_seeds)))
             reset_observation, _ = envs.reset(seed=list(map(int, episode_seeds)), options={"reset_mask": done})
             for key in KEYS:
                 next_observation[key][done] = policy_observations(reset_observation)[key][done]

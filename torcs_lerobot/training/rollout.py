@@ -64,7 +64,12 @@ def rollout_seeds(first: int, repeat: int = 1) -> Iterator[int]:
     while True:
         assert seed not in EVAL_SEEDS
         yield from itertools.repeat(seed, repeat)
-        seed = seed + 1 if seed + 1 in TRAIN_SEEDS else first
+        seed = next_training_seed(seed)
+
+
+def next_training_seed(seed: int) -> int:
+    """The training seed after `seed`; after the last one, the first (never an evaluation seed)."""
+    return seed + 1 if seed + 1 in TRAIN_SEEDS else TRAIN_SEEDS.start
 
 
 def policy_observations(observation: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
