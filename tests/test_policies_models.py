@@ -10,6 +10,7 @@ import lerobot_policy_torcs
 import pytest
 import torch
 from _policy_fixtures import MERGED_REPO, pass_datasets  # noqa: F401  (session fixture)
+from lerobot_policy_torcs.common.actor import one_hot
 from lerobot_policy_torcs.common.config import ACTION_KEY, FEATURES_KEY, IMAGE_KEY, SENSORS_KEY, STATE_KEY
 
 TYPES = lerobot_policy_torcs.POLICY_TYPES
@@ -233,8 +234,8 @@ def test_causal_posterior_training_swaps_previous_codes_only_where_there_is_one(
     an episode start's zeros and never in eval mode."""
     policy, preprocessor, _ = build("causal_infogail", dataset, previous_code_noise=0.9)
     batch = preprocessor(clone(raw_batch))
-    latent = one_hot_rows(raw_batch["latent_label"].flatten(), 2)
-    previous = one_hot_rows(1 - raw_batch["latent_label"].flatten(), 2)
+    latent = one_hot(raw_batch["latent_label"].flatten(), 2)
+    previous = one_hot(1 - raw_batch["latent_label"].flatten(), 2)
     starts = torch.zeros_like(previous)
     with torch.no_grad():
         policy.eval()
@@ -246,10 +247,6 @@ def test_causal_posterior_training_swaps_previous_codes_only_where_there_is_one(
     assert all(not torch.equal(loss, exact) for loss in noisy)
     with pytest.raises(ValueError, match="previous_code_noise"):
         build("causal_infogail", dataset, previous_code_noise=1.0)
-
-
-def one_hot_rows(index: torch.Tensor, k: int) -> torch.Tensor:
-    return torch.nn.functional.one_hot(index.long(), k).float()
 
 
 def test_ddpg_reads_the_29_variables_by_name_and_updates_targets(dataset, raw_batch):
