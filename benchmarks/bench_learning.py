@@ -71,7 +71,7 @@ RUNS = {
     # decides which lane is the inside one, lies within about 2 pixel rows of the horizon of the 56x100
     # camera (docs/training.md). It did not help: code -> behaviour 0.75 as without.
     "infogail_turn_sensors": ("infogail", "turn", TURN + (
-        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]",)),
+        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]", "--loop.bc.first_frames=3")),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
     # 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane), a code per frame found by

@@ -13,7 +13,7 @@ from _policy_fixtures import IMAGE_SIZE, RECORD_ARGS, pass_datasets, run_console
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.utils.import_utils import register_third_party_plugins
 
-from torcs_lerobot.training.bc_init import fit_latent_bc, kmeans_codes
+from torcs_lerobot.training.bc_init import bc_batch_rows, first_frame_rows, fit_latent_bc, kmeans_codes
 from torcs_lerobot.training.config import BCInitConfig
 from torcs_lerobot.training.expert import load_expert_data
 from torcs_lerobot.training.factory import Batcher, build_policy
@@ -34,6 +34,22 @@ def test_balanced_assignment_is_the_cheapest_with_equal_counts():
 def test_balanced_assignment_rounds_up_for_uneven_counts():
     codes = balanced_assignment(np.zeros((5, 2)))
     assert sorted(np.bincount(codes, minlength=2).tolist()) == [2, 3]
+
+
+def test_first_frame_rows_are_the_first_frames_of_every_episode():
+    episode_index = np.array([0, 0, 0, 0, 1, 1, 2, 2, 2, 2, 2])
+    assert first_frame_rows(episode_index, 3).tolist() == [0, 1, 2, 4, 5, 6, 7, 8]
+    assert first_frame_rows(episode_index, 1).tolist() == [0, 4, 6]
+    assert first_frame_rows(episode_index, 0).tolist() == []
+
+
+def test_bc_batches_draw_their_share_from_the_first_frames():
+    first = np.array([0, 4, 6])
+    rows = np.concatenate([bc_batch_rows(11, first, 8, 0.5, np.random.default_rng(seed)) for seed in range(200)])
+    assert len(rows) == 1600
+    assert np.isin(rows, first).mean() == pytest.approx(0.5 + 0.5 * 3 / 11, abs=0.03)
+    uniform = bc_batch_rows(11, first_frame_rows(np.zeros(11, dtype=int), 0), 8, 0.5, np.random.default_rng(0))
+    assert len(uniform) == 8 and uniform.max() < 11
 
 
 @pytest.fixture(scope="module")

@@ -90,7 +90,9 @@ def test_previous_demo_latents_start_each_episode_without_a_code():
     ("policy_type", "bc", "message"),
     [("infogail", {"codes": "vae"}, "vae: causal_infogail only"),
      ("causal_infogail", {"codes": "em"}, "choose random or inferred or vae"),
-     ("causal_infogail", {"segments": 0}, "--loop.bc.segments=0")],
+     ("causal_infogail", {"segments": 0}, "--loop.bc.segments=0"),
+     ("infogail", {"first_frames": 3, "first_frames_share": 1.5}, "--loop.bc.first_frames_share=1.5"),
+     ("infogail", {"first_frames": -1}, "--loop.bc.first_frames=-1")],
 )  # fmt: skip
 def test_bad_code_settings_name_the_option(policy_type, bc, message, tmp_path):
     from lerobot.configs import PreTrainedConfig

@@ -156,14 +156,30 @@ def bc_steps(policy, optimizer, expert: ExpertData, batch_of: Batcher, frame_cod
     """`steps` BC steps (squared action error) on demonstration frames with their codes; the last loss."""
     policy.train()
     loss = torch.tensor(float("nan"))
+    first = first_frame_rows(expert.episode_index, bc.first_frames)
     for _ in range(steps):
-        rows = rng.integers(0, len(expert), size=bc.batch_size)
+        rows = bc_batch_rows(len(expert), first, bc.batch_size, bc.first_frames_share, rng)
         batch = batch_of(take(expert.observations, rows), expert.actions[rows])
         latent = one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
         loss = policy.imitation_error(batch, latent).mean()
         step(optimizer, loss)
         bar.update()
     return float(loss.detach())
+
+
+def first_frame_rows(episode_index: np.ndarray, frames: int) -> np.ndarray:
+    """Rows of the first `frames` frames of every demonstration episode (fewer where one is shorter)."""
+    is_start = np.r_[True, episode_index[1:] != episode_index[:-1]]  # an episode's frames are contiguous
+    starts = np.flatnonzero(is_start)
+    position = np.arange(len(episode_index)) - starts[np.cumsum(is_start) - 1]  # frame number in its episode
+    return np.flatnonzero(position < frames)
+
+
+def bc_batch_rows(n: int, first: np.ndarray, batch_size: int, first_share: float, rng: np.random.Generator) -> np.ndarray:
+    """A BC batch of demonstration rows: `first_share` of it drawn from `first` (see
+    BCInitConfig.first_frames), the rest uniformly from all `n` frames."""
+    from_first = round(batch_size * first_share) if len(first) else 0
+    return np.r_[rng.choice(first, from_first), rng.integers(0, n, size=batch_size - from_first)]
 
 
 def previous_demo_latents(frame_codes: np.ndarray, episode_index: np.ndarray, k: int) -> np.ndarray:

@@ -61,6 +61,12 @@ class BCInitConfig:
     # inside / outside lane)
     kmeans: str = "as_recorded"
     posterior_steps: int = 300  # then Q(c | s, a) on the inferred codes
+    # With inferred codes: a share of each BC batch from the first `first_frames` frames of every
+    # demonstration (0 = frames drawn uniformly). Where the observation already shows the mode (the
+    # lane taken, the side passed) the code adds nothing to the action, so most frames teach the
+    # policy to ignore it; only the frames before the choice shows need it (turn: the first steering).
+    first_frames: int = 0
+    first_frames_share: float = 0.5
 
 
 @dataclass
@@ -154,6 +160,9 @@ class TorcsTrainConfig:
                              + (" or vae" if causal else " (vae: causal_infogail only)"))  # fmt: skip
         if self.loop.bc.segments < 1:
             raise ValueError(f"--loop.bc.segments={self.loop.bc.segments}: give 1 or more runs per demonstration")
+        if self.loop.bc.first_frames < 0 or not 0.0 <= self.loop.bc.first_frames_share <= 1.0:
+            raise ValueError(f"--loop.bc.first_frames={self.loop.bc.first_frames} and --loop.bc.first_frames_share="
+                             f"{self.loop.bc.first_frames_share}: give frames >= 0 and a share in [0, 1]")
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)
