@@ -58,7 +58,8 @@ BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
 # the official code's turn reward: 1.2 + 0.2 D + log Q; codes that mean the same lane in left- and
 # right-hand corners (the mirrored k-means start, bc_init.py)
 TURN = SMALL_NETS + LOOP + DEMO_Q + (
-    "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored")
+    "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored",
+    "--loop.bc.first_frames=3")
 TRAFFIC = (*SMALL_NETS, *loop_args(paths=4), "--env.max_frames=500")  # 500-frame rollouts: 4 per iteration
 # run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
 RUNS = {
@@ -69,9 +70,10 @@ RUNS = {
     "infogail_turn": ("infogail", "turn", TURN),
     # The same with the 19 track range finders in the auxiliary vector: the corner ahead, whose direction
     # decides which lane is the inside one, lies within about 2 pixel rows of the horizon of the 56x100
-    # camera (docs/training.md). It did not help: code -> behaviour 0.75 as without.
+    # camera (docs/training.md). Range finders and the first-frame BC emphasis of TURN together: code ->
+    # behaviour 1.00 on 3 of 3 seeds; either alone: 0.75 (range finders), 0.50 (first frames).
     "infogail_turn_sensors": ("infogail", "turn", TURN + (
-        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]", "--loop.bc.first_frames=3")),
+        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]",)),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
     # 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane), a code per frame found by

@@ -25,6 +25,10 @@ overall removes the corner direction and leaves the lane. Which symmetry the cod
 user's prior; the likelihood cannot choose: on 80 turn demonstrations, EM from either start ends
 with the same summed action error (4.188 as recorded, 4.175 mirrored).
 
+Where a mode is chosen in an episode's first frames (turn: the lane), the later frames show it in the
+action history and BC learns to follow that instead of the code; `--loop.bc.first_frames` gives
+those first frames a fixed share of every batch (bc_batch_rows).
+
 This is the clustering step that Directed-InfoGAIL (Sharma et al. 2019) does with its VAE
 pre-training, with InfoGAIL's one code per episode. For the causal model, whose code changes within
 an episode, the codes of the frames come from a segmental k-means instead (segments.py,
@@ -175,7 +179,8 @@ def first_frame_rows(episode_index: np.ndarray, frames: int) -> np.ndarray:
     return np.flatnonzero(position < frames)
 
 
-def bc_batch_rows(n: int, first: np.ndarray, batch_size: int, first_share: float, rng: np.random.Generator) -> np.ndarray:
+def bc_batch_rows(n: int, first: np.ndarray, batch_size: int, first_share: float,
+                  rng: np.random.Generator) -> np.ndarray:
     """A BC batch of demonstration rows: `first_share` of it drawn from `first` (see
     BCInitConfig.first_frames), the rest uniformly from all `n` frames."""
     from_first = round(batch_size * first_share) if len(first) else 0
