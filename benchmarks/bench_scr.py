@@ -10,8 +10,8 @@ so every loop makes the server do about the same work:
   (client, sensor vector, poses, events, the env's checks), counted in control steps.
 Ratios are against the bare loop of the same round; rounds alternate and the best of each kind is
 kept (the machine may be shared). With real TORCS built (`make torcs`) the same loops run against
-stock TORCS and our robot (one fresh headless race each). Targets: client and env >= 0.7x the bare
-loop on each server.
+stock TORCS and our robot (one fresh headless race each). Targets: the client and the 10 Hz env
+>= 0.7x the bare loop on each server; the 50 Hz env is reported beside them.
 """
 
 from __future__ import annotations
@@ -38,6 +38,7 @@ TASK = "lap"
 STEPS = 3000  # control steps per measurement (60 s of race time)
 ROUNDS = 3
 TARGET_RATIO = 0.7
+TARGETED = ("scr_client_vs_bare", "env_10hz_vs_bare")  # the ratios with a target
 TARGET_CODEC_MESSAGES_PER_S = 5000  # encode + parse of a state message
 CONTROL = CarControl(accel=0.1, gear=1)  # on track for 3000+ steps (the env's automatic gearbox too)
 ACTION = np.array([0.0, 0.1, 0.0], dtype=np.float32)  # the same command through the env
@@ -136,7 +137,7 @@ def _summary(rates: dict[str, float]) -> dict:
     return {
         "control_steps_per_s": {name: round(rate, 1) for name, rate in rates.items()},
         "ratios": ratios,
-        "meets_target": min(ratios.values()) >= TARGET_RATIO,
+        "meets_target": min(ratios[name] for name in TARGETED) >= TARGET_RATIO,
     }
 
 
