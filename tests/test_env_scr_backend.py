@@ -74,3 +74,22 @@ def test_sensor_vector_in_one_conversion_reads_as_field_by_field():
     np.testing.assert_array_equal(vector, sensor_vector(parse_fields(odd)))
     assert vector[SCR_FIELD_SLICES["track"]][5:].tolist() == [0.0] * 14
     assert vector[SCR_FIELD_SLICES["rpm"]].tolist() == [0.0]
+
+
+@pytest.mark.parametrize("control_steps", [1, 5])
+def test_scr_backend_ends_on_the_same_collision_as_the_embedded_one(scr_port, control_steps):
+    """Full throttle into the slower car: over SCR (the held steps answered at once, their events
+    read meanwhile) the episode ends at the same env step, with a car collision, as in-process."""
+    ends = {}
+    for backend, kwargs in (("embedded", {}), ("scr", {"port": scr_port, "timeout": 30.0})):
+        env = TorcsEnv(task="pass_left", backend=backend, observe_image=False, control_steps_per_step=control_steps,
+                       backend_kwargs=kwargs)
+        env.reset(seed=4)
+        for step in range(1, 400 // control_steps):
+            _, _, terminated, _, info = env.step([0.0, 1.0, 0.0])
+            if terminated:
+                ends[backend] = (step, info["failures"], info["state"]["events"]["car_collision"])
+                break
+        env.close()
+    assert ends["scr"] == ends["embedded"]
+    assert ends["scr"][1:] == (["collision"], True)

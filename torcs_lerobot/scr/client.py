@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import socket
+import struct
 import time
 from collections.abc import Mapping, Sequence
 
@@ -68,6 +69,7 @@ class ScrClient:
         self.image: np.ndarray | None = None
         self.race_restarted = False  # True when the last state returned is the first of a restarted race
         self._socket: socket.socket | None = None
+        self._kernel_timeout = 0.0
         self._state: Mapping[str, list[float]] | None = None  # the received state not answered yet
         self.stale_states = 0  # states skipped because a newer one was already queued
         self._refused = False  # the last receive saw "port unreachable"
@@ -91,6 +93,8 @@ class ScrClient:
             self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * RECEIVE_BUFFER_BYTES)
             self._socket.connect((self.host, self.port))  # only the server's datagrams get through
+            self._socket.settimeout(None)  # blocking whatever socket.setdefaulttimeout says: see _receive_text
+            self._kernel_timeout = 0.0  # the socket's SO_RCVTIMEO: none yet
         self._state = None
         deadline = time.monotonic() + self.timeout
         while True:
@@ -126,6 +130,12 @@ class ScrClient:
         have none). If the server restarts the race meanwhile, the client identifies again and
         returns the new race's first state with `race_restarted` set. Raises ScrShutdown at the end
         of the race."""
+        self.send(control)
+        return self.first_state()
+
+    def send(self, control: CarControl) -> None:
+        """Answer the current state with `control` without waiting for the next one (`step` without its
+        receive; `first_state` then waits for it): work done in between overlaps the server's step."""
         state = self.first_state()
         gear = control.gear
         if gear is None:
@@ -138,7 +148,6 @@ class ScrClient:
         self._send(self._last_action)
         self._state = None
         self.race_restarted = False
-        return self.first_state()
 
     def restart(self) -> Mapping[str, list[float]]:
         """Ask for a race restart (`meta 1`), identify again and return the new race's first state.
@@ -203,11 +212,22 @@ class ScrClient:
 
     def _receive_text(self, timeout: float) -> str | None:
         """One datagram as text, or None on timeout or when nothing listens on the port.
-        `timeout` 0 only takes what is already queued."""
+        `timeout` 0 only takes what is already queued.
+
+        The socket stays blocking and the kernel times the wait (SO_RCVTIMEO, changed only when
+        the wait asked for is much shorter or longer than the one set): one system call per
+        receive. A Python socket timeout costs a poll() before each receive and a mode switch
+        each time it changes, three more calls per control step with the drain of `_receive_state`."""
         sock = self._require_socket()
-        sock.settimeout(timeout if timeout > 0 else 0.0)
         try:
-            data = sock.recv(RECEIVE_BUFFER_BYTES)
+            if timeout > 0:
+                if not 0.9 * self._kernel_timeout <= timeout <= 1.5 * self._kernel_timeout:
+                    seconds, micros = divmod(max(1, round(timeout * 1e6)), 1_000_000)
+                    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVTIMEO, struct.pack("ll", seconds, micros))
+                    self._kernel_timeout = timeout
+                data = sock.recv(RECEIVE_BUFFER_BYTES)
+            else:
+                data = sock.recv(RECEIVE_BUFFER_BYTES, socket.MSG_DONTWAIT)
         except (TimeoutError, BlockingIOError):
             return None
         except ConnectionRefusedError:

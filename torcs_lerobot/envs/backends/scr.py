@@ -6,7 +6,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView, merge_events
+from torcs_lerobot.driving import CAR1_TRB1_DIMS, SCR_FIELD_SLICES, DrivingView, merge_events, no_events
 from torcs_lerobot.envs.backends.lazy import LazyView
 from torcs_lerobot.scr import ScrClient
 from torcs_lerobot.scr.codec import LazyFields
@@ -39,10 +39,15 @@ def sensor_vector(fields: Mapping[str, list[float]]) -> np.ndarray:
     return np.array(flat, dtype=np.float32)
 
 
+def _first(fields: Mapping[str, list[float]], name: str) -> float:
+    """One field's first value as sent (0 when missing)."""
+    values = fields.get(name)
+    return values[0] if values else 0.0
+
+
 def _scalar(fields: Mapping[str, list[float]], name: str) -> np.float32:
     """One field's first value as the sensor vector holds it (float32; 0 when missing)."""
-    values = fields.get(name)
-    return np.float32(values[0] if values else 0.0)
+    return np.float32(_first(fields, name))
 
 
 def poses_from_fields(fields: Mapping[str, list[float]], track: TrackGeometry) -> np.ndarray:
@@ -73,7 +78,8 @@ class ScrBackend:
         self._connected = False
         self._steps = 0
         self._race_start: float | None = None
-        self._damage = np.float32(0.0)
+        self._damage = np.float32(0.0)  # as the sensor vector holds it
+        self._damage_read = 0.0  # as the last state sent it
         self._dims = np.zeros((0, 3))
 
     def reset(self, scenario: Scenario, seed: int | None) -> DrivingView:
@@ -85,8 +91,8 @@ class ScrBackend:
             self._connected = True
         self._steps = 0
         self._race_start = fields["raceTime"][0] if "raceTime" in fields else None
-        self._damage = _scalar(fields, "damage")
-        return self._view(fields, self._events(fields))
+        self._damage, self._damage_read = _scalar(fields, "damage"), _first(fields, "damage")
+        return self._view(fields, self._events(fields) or no_events())
 
     def step(self, control: CarControl) -> DrivingView:
         """One control step; `gear=None` is shifted by the client's automatic gearbox."""
@@ -96,19 +102,29 @@ class ScrBackend:
         """`steps` control steps of `control`: the states in between give only their events."""
         if not self._connected:
             raise RuntimeError("call reset() before step(): the SCR client has not identified yet")
-        events = []
-        for _ in range(steps):
-            fields = self.client.step(control)
+        client, happened = self.client, []
+        client.send(control)
+        for held in range(steps - 1, -1, -1):
+            fields = client.first_state()
+            if held:  # answer at once: the server steps on while this state's events are read
+                client.send(control)
             self._steps += 1
-            events.append(self._events(fields))
-        return self._view(fields, merge_events(*events))
+            if (events := self._events(fields)) is not None:
+                happened.append(events)
+        return self._view(fields, merge_events(*happened) if happened else no_events())
 
     def close(self) -> None:
         self.client.close()
         self._connected = False
 
-    def _events(self, fields: Mapping[str, list[float]]) -> StepEvents:
-        """What happened in the step that led to this state (a few fields; the damage since the last)."""
+    def _events(self, fields: Mapping[str, list[float]]) -> StepEvents | None:
+        """What happened in the step that led to this state (a few fields; the damage since the last),
+        None when nothing did: most steps, told from two floats without numpy (the float32 values,
+        as the sensor vector holds them, decide the rest)."""
+        damage_read = _first(fields, "damage")
+        if damage_read == self._damage_read and abs(_first(fields, "trackPos")) <= 1.0:
+            return None
+        self._damage_read = damage_read
         damage = _scalar(fields, "damage")
         damage_delta, self._damage = float(damage - self._damage), damage
         hit = damage_delta > 0.0
