@@ -31,7 +31,7 @@ IMAGE = (56, 100)
 TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 15))  # wall budget of a training run
 # Runs with their own budget: 500-frame rollouts, and turn, still improving at 15 minutes (code -> behaviour
 # 0.6-0.7 in training).
-MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0, "infogail_turn": 25.0, "infogail_turn_sensors": 25.0}
+MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0, "infogail_turn": 25.0, "infogail_turn_camera": 25.0}
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
 # Demonstrations per setting: 40 (the official InfoGAIL code has 80 per task; 10, the default of
@@ -67,13 +67,14 @@ RUNS = {
     "bc_traffic": ("torcs_bc", "traffic", BC),
     "bc_mixed": ("torcs_bc", "mixed", BC),
     "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP + DEMO_Q),
-    "infogail_turn": ("infogail", "turn", TURN),
-    # The same with the 19 track range finders in the auxiliary vector: the corner ahead, whose direction
+    # Turn with the 19 track range finders in the auxiliary vector: the corner ahead, whose direction
     # decides which lane is the inside one, lies within about 2 pixel rows of the horizon of the 56x100
     # camera (docs/training.md). Range finders and the first-frame BC emphasis of TURN together: code ->
-    # behaviour 1.00 on 3 of 3 seeds; either alone: 0.75 (range finders), 0.50 (first frames).
-    "infogail_turn_sensors": ("infogail", "turn", TURN + (
+    # behaviour 1.00 on 3 of 3 seeds; either alone: 0.75 (range finders, an earlier build), 0.50
+    # (first frames: infogail_turn_camera, the camera and InfoGAIL's auxiliary inputs only).
+    "infogail_turn": ("infogail", "turn", TURN + (
         f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]",)),
+    "infogail_turn_camera": ("infogail", "turn", TURN),
     "gail_traffic": ("gail", "traffic", TRAFFIC),
     "infogail_traffic": ("infogail", "traffic", TRAFFIC),
     # 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane), a code per frame found by
@@ -88,7 +89,6 @@ RUNS = {
 TARGETS = {
     "infogail_pass": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
     "infogail_turn": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
-    "infogail_turn_sensors": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
     "causal_infogail_mixed": {"subtask_accuracy_per_frame": 0.90},
 }
 PAPER = {"infogail_pass": {"posterior_accuracy_expert_pairs": 0.819, "supervised_cnn": 0.908},
