@@ -29,8 +29,8 @@ RESULTS = Path(__file__).parent / "results"
 BIN = Path(sys.executable).parent
 IMAGE = (56, 100)
 TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 15))  # wall budget of a training run
-# Runs with their own budget: 500-frame rollouts, and turn, still improving at 15 minutes (code -> behaviour
-# 0.6-0.7 in training).
+# Runs with their own budget: 500-frame rollouts, and turn (set when turn was still improving at 15 minutes;
+# with the range finders and first-frame BC its rollouts reach code -> behaviour 1.0 within 16 iterations).
 MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0, "infogail_turn": 25.0, "infogail_turn_camera": 25.0}
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
