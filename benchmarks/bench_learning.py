@@ -15,6 +15,7 @@ the schedule is torcs-train's default (InfoGAIL's official values, scaled down: 
 from __future__ import annotations
 
 import fcntl
+import hashlib
 import json
 import os
 import shutil
@@ -38,6 +39,9 @@ DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outs
 # torcs-record, leaves BC crashing into the car ahead), 20 in traffic (InfoGAIL's Table 2).
 DEMO_EPISODES = {"traffic": 20, "mixed": 20}
 DEFAULT_DEMO_EPISODES = 40
+# What decides the recorded demonstrations: a cached set is recorded again when any of these changed.
+DEMO_SOURCES = ("torcs_lerobot/experts", "torcs_lerobot/sim", "torcs_lerobot/tracks", "torcs_lerobot/render",
+                "torcs_lerobot/tasks.py", "torcs_lerobot/driving.py", "recording/torcs_recording")
 POLICY_NETS = ("--policy.cnn_channels=[16,32,32,32]", "--policy.trunk_channels=32", "--policy.hidden_dims=[128,64]")
 SMALL_NETS = (*POLICY_NETS, "--policy.critic_channels=[16,32,32]", "--policy.log_std_init=-3.0")
 BC_STEPS, BC_LR = 2000, 1e-3  # the BC initialisation of the adversarial runs, and the BC baseline
@@ -106,19 +110,33 @@ def _console(script: str, *args: str, log: Path) -> None:
                        env=os.environ | THREADS)  # fmt: skip
 
 
+def demo_fingerprint() -> str:
+    """A digest of the code and tracks that decide what the experts record (DEMO_SOURCES)."""
+    digest = hashlib.sha256()
+    for source in DEMO_SOURCES:
+        path = ROOT / source
+        for file in sorted(path.rglob("*")) if path.is_dir() else [path]:
+            if file.suffix in (".py", ".xml") and "__pycache__" not in file.parts:
+                digest.update(file.relative_to(ROOT).as_posix().encode() + b"\0" + file.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def demonstrations(family: str) -> list[Path]:
-    """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0)."""
-    roots = []
+    """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0) and again
+    when the code that records them changed (demo_fingerprint, kept beside each dataset)."""
+    roots, fingerprint = [], demo_fingerprint()
     for task in DEMOS[family]:
         root = WORK / "datasets" / task
         episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
-        info = root / "meta" / "info.json"
-        if not info.exists() or json.loads(info.read_text())["total_episodes"] != episodes:
+        info, recorded_with = root / "meta" / "info.json", root.parent / f"{task}.fingerprint"
+        if (not info.exists() or json.loads(info.read_text())["total_episodes"] != episodes
+                or not recorded_with.exists() or recorded_with.read_text() != fingerprint):
             shutil.rmtree(root, ignore_errors=True)
             root.parent.mkdir(parents=True, exist_ok=True)
             _console("torcs-record", "--task", task, "--episodes", str(episodes),
                      "--image-size", f"{IMAGE[0]}x{IMAGE[1]}",
                      "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
+            recorded_with.write_text(fingerprint)
         roots.append(root)
     return roots
 
