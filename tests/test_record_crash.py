@@ -77,6 +77,33 @@ def test_kill_mid_recording_then_resume(tmp_path, sig, capsys):
     assert not list(root.glob("tmp*"))
 
 
+# The recorder killed when an episode is complete but not yet published (what repair publishes).
+KILL_BEFORE_PUBLISHING = """
+import os, sys
+import torcs_recording.store as store
+store.publish = lambda *args, **kwargs: os._exit(9)
+from torcs_recording.cli import main
+main({args!r})
+"""
+
+
+def test_resume_after_a_kill_before_publishing_records_the_next_seed(tmp_path, capsys):
+    from torcs_recording.cli import main
+    from torcs_recording.store import read_episode_sidecar
+
+    root = tmp_path / "crash"
+    assert main([*ARGS, "--episodes", "2", "--root", str(root)]) == 0
+    args = [*ARGS, "--episodes", "3", "--root", str(root), "--resume"]
+    killed = subprocess.run([sys.executable, "-c", KILL_BEFORE_PUBLISHING.format(args=args)], env=subprocess_env(),
+                            capture_output=True, text=True, timeout=300)
+    assert killed.returncode == 9, killed.stderr[-2000:]
+    assert (root / ".staging" / "COMPLETE").exists()
+    assert main([*ARGS, "--episodes", "4", "--root", str(root), "--resume"]) == 0
+    assert "repair: published" in capsys.readouterr().out
+    assert [record["seed"] for record in read_episode_sidecar(root)] == [0, 1, 2, 3]
+    assert _load(root).num_episodes == 4
+
+
 def test_ctrl_c_during_start_up_exits_130_without_a_traceback(tmp_path):
     root = tmp_path / "startup"
     process = _start(root, episodes=1)

@@ -248,6 +248,9 @@ def record(args: argparse.Namespace) -> int:
             store = open_store(args.root, args.repo_id, recording_settings(args))
             for fix in store.repairs:
                 print(f"repair: {fix}", flush=True)
+            # Again after the repair: it may have published an episode a kill left complete, whose seed
+            # was tried (the first `begin` only reached the backend; `record` resets to each seed).
+            first_seed = next_seed(args)
             summary = RecordingSummary(args.root)
             todo = max(args.episodes - store.num_episodes, 0)
             bar = tqdm(total=todo * args.frames, unit="frame", desc=f"recording {args.task}", dynamic_ncols=True)
