@@ -45,10 +45,6 @@ def _first(fields: Mapping[str, list[float]], name: str) -> float:
     return values[0] if values else 0.0
 
 
-def _scalar(fields: Mapping[str, list[float]], name: str) -> np.float32:
-    """One field's first value as the sensor vector holds it (float32; 0 when missing)."""
-    return np.float32(_first(fields, name))
-
 
 def poses_from_fields(fields: Mapping[str, list[float]], track: TrackGeometry) -> np.ndarray:
     """Every car's pose from our `poses` field, else the ego pose rebuilt from its track position."""
@@ -91,7 +87,8 @@ class ScrBackend:
             self._connected = True
         self._steps = 0
         self._race_start = fields["raceTime"][0] if "raceTime" in fields else None
-        self._damage, self._damage_read = _scalar(fields, "damage"), _first(fields, "damage")
+        self._damage_read = _first(fields, "damage")
+        self._damage = np.float32(self._damage_read)
         return self._view(fields, self._events(fields) or no_events())
 
     def step(self, control: CarControl) -> DrivingView:
@@ -121,16 +118,16 @@ class ScrBackend:
         """What happened in the step that led to this state (a few fields; the damage since the last),
         None when nothing did: most steps, told from two floats without numpy (the float32 values,
         as the sensor vector holds them, decide the rest)."""
-        damage_read = _first(fields, "damage")
-        if damage_read == self._damage_read and abs(_first(fields, "trackPos")) <= 1.0:
+        damage_read, track_pos = _first(fields, "damage"), _first(fields, "trackPos")
+        if damage_read == self._damage_read and abs(track_pos) <= 1.0:
             return None
         self._damage_read = damage_read
-        damage = _scalar(fields, "damage")
+        damage = np.float32(damage_read)
         damage_delta, self._damage = float(damage - self._damage), damage
         hit = damage_delta > 0.0
         near_car = hit and bool(sensor_vector(fields)[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
         return StepEvents(car_collision=near_car, wall_collision=hit and not near_car, damage_delta=damage_delta,
-                          off_track=abs(float(_scalar(fields, "trackPos"))) > 1.0)
+                          off_track=abs(float(np.float32(track_pos))) > 1.0)
 
     def _view(self, fields: Mapping[str, list[float]], events: StepEvents) -> DrivingView:
         """The sensor vector, poses and dims only if read (`LazyView`, and the client converts only
