@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shlex
 import signal
 import subprocess
@@ -113,6 +114,35 @@ def test_ctrl_c_during_start_up_exits_130_without_a_traceback(tmp_path):
     assert process.returncode == 130, stderr[-2000:]
     assert "Traceback" not in stderr and "torcs-record: interrupted" in stderr, stderr[-2000:]
     assert not root.exists()  # nothing half-created
+
+
+# Start-up replaced by a stand-in that waits for the Ctrl-C where numba and scipy were when one went wrong.
+STAND_IN_START_UP = """
+import sys, time, torcs_recording.cli as cli
+def loading(_as_command):
+    print("loading", flush=True)
+    {body}
+cli.quiet_datasets = loading
+sys.exit(cli.main())
+"""
+IN_EVAL = "eval('time.sleep(60)')"  # seen in CI: CPython then made the exit death by SIGINT
+SWALLOWED = "try: time.sleep(60)\n    except KeyboardInterrupt: pass"  # as numba's ctypes callbacks do
+
+
+@pytest.mark.parametrize("body", [IN_EVAL, SWALLOWED], ids=["in_eval", "swallowed"])
+def test_ctrl_c_wherever_start_up_is_exits_130_having_written_nothing(tmp_path, body):
+    (tmp_path / "stand_in.py").write_text(STAND_IN_START_UP.format(body=body))
+    env = subprocess_env()
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env["PYTHONPATH"]])
+    root = tmp_path / "startup"  # run with -m, as the other tests run torcs-record: the eval case needs it
+    process = subprocess.Popen([sys.executable, "-m", "stand_in", *ARGS, "--episodes", "1", "--root", str(root)],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert process.stdout.readline() == "loading\n"
+    process.send_signal(signal.SIGINT)
+    _, stderr = process.communicate(timeout=120)
+    assert process.returncode == 130, stderr[-2000:]
+    assert "torcs-record: interrupted" in stderr and "Traceback" not in stderr, stderr[-2000:]
+    assert not root.exists()
 
 
 def test_resume_prints_what_repair_did_and_keeps_the_readable_episodes(tmp_path, capsys):

@@ -12,6 +12,7 @@ errors answer at once; torch, numba and the simulator load once the arguments ar
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shlex
 import shutil
@@ -20,6 +21,7 @@ import sys
 import tempfile
 import threading
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 
 from torcs_recording.errors import RecordError
@@ -161,11 +163,32 @@ def continue_command(args: argparse.Namespace) -> str:
 class StopBetweenFrames:
     """Ctrl-C or SIGTERM asks the recording to stop at the next frame boundary instead of raising
     wherever the signal lands: `datasets` and LeRobot writers catch KeyboardInterrupt to clean up, and
-    a stop landing there was seen to be lost. A second Ctrl-C interrupts at once."""
+    a stop landing there was seen to be lost. A second Ctrl-C interrupts at once.
+
+    Before recording (loading, reaching the backend) a Ctrl-C interrupts at once, and is remembered
+    too: numba's compiler callbacks swallow a KeyboardInterrupt ("Exception ignored on calling ctypes
+    callback"), which happened to 3 of 120 Ctrl-Cs sent 0.55-1.1 s in, and the next `check()`
+    stops then."""
 
     def __init__(self) -> None:
         self.signum: int | None = None
         self._previous: dict[int, object] = {}
+
+    @contextlib.contextmanager
+    def interrupting_at_once(self) -> Iterator[None]:
+        """Start-up: Ctrl-C raises KeyboardInterrupt where it lands, and is remembered."""
+        if threading.current_thread() is not threading.main_thread():
+            yield
+            return
+        previous = signal.signal(signal.SIGINT, self._interrupt_now)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+    def _interrupt_now(self, signum: int, _frame) -> None:
+        self.signum = signum
+        raise KeyboardInterrupt
 
     def __enter__(self) -> StopBetweenFrames:
         if threading.current_thread() is threading.main_thread():  # signal handlers live in the main thread
@@ -209,18 +232,32 @@ def main(argv: list[str] | None = None) -> int:
     as_command, argv = argv is None, sys.argv[1:] if argv is None else [str(arg) for arg in argv]
     args = build_parser().parse_args(argv)
     args.argv = argv
+    stop = StopBetweenFrames()
     try:
-        quiet_datasets(as_command)
-        return record(resolve(args))
+        with stop.interrupting_at_once():
+            quiet_datasets(as_command)
+            return record(resolve(args), stop)
     except RecordError as error:
         print(f"torcs-record: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:  # during start-up (loading the simulator, reaching the backend) or a second Ctrl-C
         print("torcs-record: interrupted; every saved episode is kept", file=sys.stderr)
+        if as_command:
+            exit_interrupted()
         return 128 + signal.SIGINT
 
 
-def record(args: argparse.Namespace) -> int:
+def exit_interrupted() -> None:
+    """Exit 130 now (every `finally` has run: the store is closed). Run as `python -m`, Python's own exit
+    turns 130 into death by SIGINT whenever the KeyboardInterrupt passed through code run by eval or
+    exec, however it was caught afterwards (CPython 3.12; numba and scipy run such code while they
+    load: 5 of 40 Ctrl-Cs sent 0.55-1.1 s into start-up, and once in CI)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(128 + signal.SIGINT)
+
+
+def record(args: argparse.Namespace, stop: StopBetweenFrames) -> int:
     """Connect first (a bad backend costs nothing), then record, then summarise (and push)."""
     from tqdm import tqdm
 
@@ -235,7 +272,7 @@ def record(args: argparse.Namespace) -> int:
                                    backend_kwargs, camera=args.camera)
     except ValueError as error:
         raise RecordError(str(error).splitlines()[0]) from None
-    stop, backend_failure = StopBetweenFrames(), None
+    backend_failure = None
     try:
         first_seed = next_seed(args)
         try:
@@ -243,6 +280,7 @@ def record(args: argparse.Namespace) -> int:
         except Exception as error:
             message = str(error).splitlines()[0] if str(error) else type(error).__name__
             raise RecordError(f"cannot start the {args.backend} backend: {message}") from None
+        stop.check()  # a Ctrl-C that start-up swallowed: nothing is written yet
         with stop:  # from here a Ctrl-C stops at the next frame: the dataset is never left half-created
             created = not has_dataset(args.root)  # a new dataset (or the leftovers of one that kept nothing)
             store = open_store(args.root, args.repo_id, recording_settings(args))
