@@ -14,6 +14,7 @@ from torcs_lerobot.scr.codec import (
     encode_action,
     encode_fields,
     encode_init,
+    first_numbers,
     format_number,
     message_text,
     parse_fields,
@@ -249,3 +250,20 @@ groups = st.tuples(group_names, group_tokens).map(lambda group: "(" + " ".join([
 def test_fast_path_agrees_with_the_general_parser_on_any_text(text):
     _same_as_general_parser(text)
     _same_as_general_parser(text.encode("latin-1", "replace"))
+
+
+@given(st.dictionaries(st.sampled_from(["gear", "gearX", "rpm", "speed", "speedX", "track", "angle"]),
+                       st.lists(finite, min_size=1, max_size=4), min_size=1))
+def test_first_numbers_read_what_read_state_reads(fields):
+    """What the client's gearbox reads before converting a state: names that prefix others included."""
+    text = message_text(encode_fields(fields))
+    assert first_numbers(text, list(fields)) == [read_state(text)[name][0] for name in fields]
+    assert first_numbers(text, [*fields, "nope"]) is None
+
+
+def test_first_numbers_of_real_states_and_broken_groups():
+    gearbox = ("gear", "rpm", "speedX")
+    for state in (message_text(TORCS_STATE), message_text(_server_state())):
+        assert first_numbers(state, gearbox) == [read_state(state)[name][0] for name in gearbox]
+    assert first_numbers("(gear x)(rpm 1)(speedX 2)", gearbox) is None  # read_state decides: the group is skipped
+    assert first_numbers("(gear)(rpm 1)(speedX 2)", gearbox) is None

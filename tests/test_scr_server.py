@@ -2,12 +2,15 @@
 timeouts, several servers at once, and a fuzz run of hostile datagrams against a live server."""
 
 import socket
+import subprocess
+import sys
 import threading
 import time
 from contextlib import contextmanager
 
 import numpy as np
 import pytest
+from _hub_fixtures import subprocess_env
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -194,6 +197,57 @@ def test_client_decodes_vtorcs_img_field():
         thread.join(timeout=5)
     assert len(img) > 40_000 and state["speedX"] == [12.0]
     np.testing.assert_array_equal(client.image, rgb)
+
+
+@pytest.mark.parametrize("held", [False, True], ids=["newest", "held"])
+def test_client_answers_the_newest_queued_state_or_a_held_action_each_in_turn(held):
+    """A server whose reply timeout passed went on without the client: three states are queued."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as peer:
+        peer.bind(("127.0.0.1", 0))
+        peer.settimeout(5.0)
+        client = ScrClient(*peer.getsockname(), timeout=5.0)
+        identify = threading.Thread(target=client.connect, daemon=True)
+        identify.start()
+        _, address = peer.recvfrom(65536)
+        peer.sendto(b"***identified***\0", address)
+        identify.join(timeout=5)
+        # 9500 rpm in 1st gear: the gearbox shifts up. A tab in the first: its gear is not plainly in the
+        # text, so the answer waits for the full conversion (the general parser reads it).
+        for distance, rpm, space in ((1, 1000, "\t"), (2, 9500, " "), (3, 1000, " ")):
+            peer.sendto(f"(distRaced {distance})(gear{space}1)(rpm {rpm})(speedX 75)\0".encode(), address)
+        time.sleep(0.1)  # all three queued
+        read = [client.answer_next(CarControl(accel=1.0))["distRaced"][0] for _ in range(2 if held else 0)]
+        read.append(client.first_state()["distRaced"][0])
+        client.send(FULL_THROTTLE)
+        answers = [parse_fields(peer.recv(65536)) for _ in range(3 if held else 1)]
+        client.close()
+    assert read == ([1.0, 2.0, 3.0] if held else [3.0])
+    assert client.stale_states == (0 if held else 2)
+    assert [answer["gear"] for answer in answers] == ([[1.0], [2.0], [1.0]] if held else [[1.0]])
+
+
+GEARBOX_AFTER_CONNECT = """
+import threading
+from torcs_lerobot.scr import ScrClient, ScrServer
+from torcs_lerobot.sim import CarSpawn, Scenario, Simulator
+from torcs_lerobot.sim.gearbox import _auto_gear_of
+from torcs_lerobot.tracks import load_track
+race = Scenario(track="tl-street", ego=CarSpawn(s=20.0, lateral=0.0, speed=0.0), opponents=[], max_time=60.0)
+server = ScrServer(Simulator(load_track(race.track)), race, port=0)
+threading.Thread(target=server.serve_forever, daemon=True).start()
+ScrClient(*server.address, timeout=10.0).connect()
+print(len(_auto_gear_of.signatures))
+server.shutdown()
+"""
+
+
+def test_client_loads_its_gearbox_before_identifying():
+    """Its first call loads compiled code (about 0.5 s): after identifying, a server with a reply timeout
+    (real TORCS) would drive on without the client's first answers. A fresh process: here it is loaded."""
+    loaded = subprocess.run([sys.executable, "-c", GEARBOX_AFTER_CONNECT], capture_output=True, text=True,
+                            timeout=120, env=subprocess_env())
+    assert loaded.returncode == 0, loaded.stderr[-2000:]
+    assert int(loaded.stdout.split()[-1]) >= 1
 
 
 def test_console_script_rejects_unknown_task_and_track(capsys):

@@ -22,6 +22,7 @@ from torcs_lerobot.scr.codec import (
     decode_image,
     encode_action,
     encode_init,
+    first_numbers,
     message_text,
     read_state,
 )
@@ -30,6 +31,13 @@ from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl, automatic_gear
 RESEND_INTERVAL_S = 1.0  # identification resend period, as SnakeOil and the SCR C++ client do
 REFUSED_RETRY_S = 0.02  # resend this soon when the port answered "unreachable" (nobody bound yet)
 RECEIVE_BUFFER_BYTES = 1 << 16  # one UDP datagram at most: vtorcs's `img` field is 40-50 KB
+GEARBOX_FIELDS = ("gear", "rpm", "speedX")  # what the automatic gearbox reads of a state
+
+
+def shift(gear: float, rpm: float, speed_x: float) -> int:
+    """Our automatic gearbox on a state's `gear`, `rpm` (10x rad/s in SCR) and `speedX` (km/h) fields
+    (SCR servers have none)."""
+    return automatic_gear(int(gear), rpm / 10.0, speed_x / 3.6)
 
 
 class ScrError(RuntimeError):
@@ -88,7 +96,11 @@ class ScrClient:
         return f"{self.host}:{self.port}"
 
     def connect(self) -> None:
-        """Identify, resending about once a second until `***identified***` or `timeout` seconds."""
+        """Identify, resending about once a second until `***identified***` or `timeout` seconds.
+
+        The automatic gearbox is loaded first: its first call loads compiled code (about 0.5 s), and
+        once identified, a server with a reply timeout (real TORCS) drives on without a late client."""
+        shift(1, 0.0, 0.0)
         if self._socket is None:
             self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
             self._socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 * RECEIVE_BUFFER_BYTES)
@@ -139,7 +151,22 @@ class ScrClient:
         state = self.first_state()
         gear = control.gear
         if gear is None:
-            gear = automatic_gear(int(state["gear"][0]), state["rpm"][0] / 10.0, state["speedX"][0] / 3.6)
+            gear = shift(*(state[name][0] for name in GEARBOX_FIELDS))
+        self._answer(control, gear)
+
+    def answer_next(self, control: CarControl) -> Mapping[str, list[float]]:
+        """Answer the next state with `control` and return that state: what a held action does with
+        the states in between (`ScrBackend.hold`). The oldest queued state is taken (no drain: the same
+        command answers each in turn), and the answer goes out before the state is converted, the
+        gearbox reading its three fields straight from the text, so that the conversion overlaps the
+        server's next step."""
+        if self._state is not None:  # already taken by `first_state`
+            state = self._state
+            self.send(control)
+            return state
+        return self._receive_state(answer=control)
+
+    def _answer(self, control: CarControl, gear: int) -> None:
         command = (control.steer, control.accel, control.brake, gear, control.clutch, control.focus, control.meta)
         if command != self._last_command:  # a 10 Hz env holds one command for 5 steps: encode it once
             steer, accel, brake, gear, clutch, focus, meta = command
@@ -167,8 +194,9 @@ class ScrClient:
             self._socket = None
         self._state = None
 
-    def _receive_state(self) -> Mapping[str, list[float]]:
-        """The newest state message; handles restarts (identify again) and shutdown.
+    def _receive_state(self, answer: CarControl | None = None) -> Mapping[str, list[float]]:
+        """The newest state message; handles restarts (identify again) and shutdown. With `answer`,
+        the oldest queued state instead, answered with it (`answer_next`).
 
         A server with a reply timeout (the original's 10 ms) goes on without a slow client, so
         several states can be queued: answering the oldest would keep the client behind for the
@@ -198,12 +226,25 @@ class ScrClient:
                 state = None
                 deadline = time.monotonic() + self.timeout
                 continue
-            parsed = read_state(text)
+            if answer is not None and (inputs := first_numbers(text, GEARBOX_FIELDS)) is not None:
+                self._answer(answer, shift(*inputs) if answer.gear is None else answer.gear)
+                return self._converted(text)  # after the answer: while the server steps
+            parsed = self._converted(text)
             if parsed:
                 if state is not None:
                     self.stale_states += 1
                 state = parsed
-                self.image = decode_image(state["img"]) if "img" in state else None
+                if answer is not None:  # a state whose gearbox fields are not plainly in its text
+                    self._state = state
+                    self.send(answer)
+                    return state
+
+    def _converted(self, text: str) -> Mapping[str, list[float]]:
+        """`read_state`; a state's vtorcs camera frame (its `img` field) goes to `image`."""
+        state = read_state(text)
+        if state:
+            self.image = decode_image(state["img"]) if "img" in state else None
+        return state
 
     def _send(self, message: bytes) -> None:
         # An ICMP "port unreachable" from an earlier send: nobody listens yet, retry later.

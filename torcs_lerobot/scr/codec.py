@@ -92,6 +92,27 @@ def parse_fields(data: bytes | str) -> dict[str, list[float]]:
     return fields if fields is not None else scan_groups(text)[0]
 
 
+def first_numbers(text: str, names: Sequence[str]) -> list[float] | None:
+    """The first number of each named group, read straight from a state's text without converting the
+    rest: a client shifting gears before it answers (`ScrClient.answer_next`). On what servers send,
+    the numbers `read_state` reads; None when a group is missing or its numbers do not parse (then
+    `read_state` decides)."""
+    firsts = []
+    for name in names:
+        start = text.find("(" + name + " ")
+        end = text.find(")", start)
+        if start < 0 or end < 0:
+            return None
+        try:
+            numbers = list(map(float, text[start + len(name) + 2 : end].split()))
+        except ValueError:
+            return None
+        if not numbers:
+            return None
+        firsts.append(numbers[0])
+    return firsts
+
+
 class LazyFields(Mapping[str, list[float]]):
     """A state message's fields, each converted to floats on first access: a client reads a few
     fields of most states (a 10 Hz env step looks at all of them once in five control steps), and

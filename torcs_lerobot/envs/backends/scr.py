@@ -45,7 +45,6 @@ def _first(fields: Mapping[str, list[float]], name: str) -> float:
     return values[0] if values else 0.0
 
 
-
 def poses_from_fields(fields: Mapping[str, list[float]], track: TrackGeometry) -> np.ndarray:
     """Every car's pose from our `poses` field, else the ego pose rebuilt from its track position."""
     poses = fields.get("poses")
@@ -96,15 +95,15 @@ class ScrBackend:
         return self.hold(control, 1)
 
     def hold(self, control: CarControl, steps: int) -> DrivingView:
-        """`steps` control steps of `control`: the states in between give only their events."""
+        """`steps` control steps of `control`. The states in between give only their events and are
+        answered at once (`ScrClient.answer_next`: the server steps on while they are read); the last
+        is the newest state, which the next step answers."""
         if not self._connected:
             raise RuntimeError("call reset() before step(): the SCR client has not identified yet")
         client, happened = self.client, []
         client.send(control)
         for held in range(steps - 1, -1, -1):
-            fields = client.first_state()
-            if held:  # answer at once: the server steps on while this state's events are read
-                client.send(control)
+            fields = client.answer_next(control) if held else client.first_state()
             self._steps += 1
             if (events := self._events(fields)) is not None:
                 happened.append(events)
