@@ -8,8 +8,10 @@ so every loop makes the server do about the same work:
 - client: `ScrClient.step` (parses every state, encodes every action);
 - env 50 Hz / 10 Hz: `TorcsEnv(backend="scr")` state only with 1 / 5 control steps per env step
   (client, sensor vector, poses, events, the env's checks), counted in control steps.
-Ratios are against the bare loop of the same round; rounds alternate and the best of each kind is
-kept (the machine may be shared). With real TORCS built (`make torcs`) the same loops run against
+Each round runs every loop once, the bare loop first; a loop's ratio in a round is against that
+round's bare loop, and the median over the rounds is the one with the target, as a shared machine's
+slow spells then spoil a round, not the result (the best rate of each kind over the rounds is kept
+beside it, as reported before). With real TORCS built (`make torcs`) the same loops run against
 stock TORCS and our robot (one fresh headless race each). Targets: the client and the 10 Hz env
 >= 0.7x the bare loop on each server; the 50 Hz env is reported beside them.
 """
@@ -36,7 +38,7 @@ from torcs_lerobot.tracks import load_track
 
 TASK = "lap"
 STEPS = 3000  # control steps per measurement (60 s of race time)
-ROUNDS = 3
+ROUNDS = 5
 TARGET_RATIO = 0.7
 TARGETED = ("scr_client_vs_bare", "env_10hz_vs_bare")  # the ratios with a target
 TARGET_CODEC_MESSAGES_PER_S = 5000  # encode + parse of a state message
@@ -120,23 +122,29 @@ def _env(control_steps_per_step: int) -> Callable[[int, int], float]:
     return measure
 
 
-def _rates(server: Callable[[], contextlib.AbstractContextManager[int]], steps: int) -> dict[str, float]:
-    """Best control steps/s of each loop over alternating rounds, each on a fresh race."""
+def _rates(server: Callable[[], contextlib.AbstractContextManager[int]], steps: int) -> list[dict[str, float]]:
+    """Control steps/s of each loop in each round, each loop on a fresh race, the bare loop first."""
     loops = {"bare_udp": _bare, "scr_client": _client, "env_50hz": _env(1), "env_10hz": _env(5)}
-    best = dict.fromkeys(loops, 0.0)
+    rounds = []
     for _ in range(ROUNDS):
+        rates = {}
         for name, loop in loops.items():
             with server() as port:
-                best[name] = max(best[name], loop(port, steps))
-    return best
+                rates[name] = loop(port, steps)
+        rounds.append(rates)
+    return rounds
 
 
-def _summary(rates: dict[str, float]) -> dict:
-    bare = rates["bare_udp"]
-    ratios = {f"{name}_vs_bare": round(rate / bare, 3) for name, rate in rates.items() if name != "bare_udp"}
+def _summary(rounds: list[dict[str, float]]) -> dict:
+    loops = [name for name in rounds[0] if name != "bare_udp"]
+    per_round = {f"{name}_vs_bare": [round(rates[name] / rates["bare_udp"], 3) for rates in rounds] for name in loops}
+    ratios = {key: float(np.median(values)) for key, values in per_round.items()}
+    best = {name: max(rates[name] for rates in rounds) for name in rounds[0]}
     return {
-        "control_steps_per_s": {name: round(rate, 1) for name, rate in rates.items()},
-        "ratios": ratios,
+        "control_steps_per_s": {name: round(rate, 1) for name, rate in best.items()},  # the best of each kind
+        "ratios": ratios,  # the median over the rounds of each round's ratio
+        "ratios_per_round": per_round,
+        "ratios_of_best_rates": {f"{name}_vs_bare": round(best[name] / best["bare_udp"], 3) for name in loops},
         "meets_target": min(ratios[name] for name in TARGETED) >= TARGET_RATIO,
     }
 
