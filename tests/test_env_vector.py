@@ -5,9 +5,12 @@ left after close()."""
 from __future__ import annotations
 
 import multiprocessing
+import subprocess
+import sys
 
 import numpy as np
 import pytest
+from _hub_fixtures import subprocess_env
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from torcs_lerobot.driving import DrivingView
@@ -165,6 +168,22 @@ def test_bad_arguments_fail_before_any_worker_starts():
         make_vector_env(2, num_workers=2, task="lap")  # 3 shares of 2 envs
     with pytest.raises(ValueError, match="unknown task"):
         make_vector_env(2, task="no_such_task")
+
+
+NO_MAIN_GUARD = """
+from torcs_lerobot.envs.vector import make_vector_env
+make_vector_env(2, num_workers=1, task="lap", observe_image=False).close()
+"""
+
+
+def test_a_script_without_main_guard_fails_with_the_fix_instead_of_hanging(tmp_path):
+    """Spawned workers run the script again and cannot start; the parent once blocked for ever."""
+    script = tmp_path / "no_main_guard.py"
+    script.write_text(NO_MAIN_GUARD)
+    ran = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120,
+                         env=subprocess_env())
+    assert ran.returncode != 0
+    assert 'needs `if __name__ == "__main__":`' in ran.stderr, ran.stderr[-2000:]
 
 
 def test_batched_merge_matches_gymnasium():

@@ -100,7 +100,7 @@ class TorcsVectorEnv(VectorEnv):
             process = context.Process(
                 target=_worker,
                 name=f"TorcsVectorEnv-worker-{index}",
-                args=(child, envs, num_envs, env_kwargs, shared, self.single_observation_space),
+                args=(child, envs, num_envs, env_kwargs, shared),  # small: see _worker
                 daemon=True,
             )
             process.start()
@@ -227,7 +227,10 @@ class TorcsVectorEnv(VectorEnv):
                 try:
                     ok, payload = pipe.recv()
                 except EOFError:
-                    ok, payload = False, "the worker process died (killed, or out of memory)"
+                    ok, payload = False, (
+                        "the worker process died (killed, out of memory, or it could not start: a script "
+                        "that makes a vector env needs `if __name__ == \"__main__\":`, see the worker's error above)"
+                    )
                 if not ok:
                     envs = self._slices[index]
                     errors.append((index, f"worker {index} (envs {envs.start}..{envs.stop - 1}): {payload}"))
@@ -384,10 +387,17 @@ class EnvGroup:
             env.close()
 
 
-def _worker(pipe: Connection, share: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any, space) -> None:
-    """Hold the envs `share` of all `num_envs`; answer each command with (ok, payload) until "close"."""
+def _worker(pipe: Connection, share: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any) -> None:
+    """Hold the envs `share` of all `num_envs`; answer each command with (ok, payload) until "close".
+
+    The observation space is made here, not passed: pickled (its pixel bounds) it is about 260 KB,
+    more than a pipe holds, and a worker that cannot start (a script without a `__main__` guard)
+    then left the parent blocked for ever writing it, instead of failing."""
     group: EnvGroup | None = None
     try:
+        probe = TorcsEnv(**env_kwargs)  # builds no race
+        space = probe.observation_space
+        probe.close()
         group = EnvGroup(share, env_kwargs, read_from_shared_memory(space, shared, n=num_envs))
         commands = {
             "step": group.step,
