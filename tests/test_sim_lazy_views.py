@@ -7,7 +7,7 @@ import functools
 
 import numpy as np
 
-from torcs_lerobot.driving import merge_events
+from torcs_lerobot.driving import merge_events, no_events
 from torcs_lerobot.envs.backends.embedded import EmbeddedBackend
 from torcs_lerobot.sim import CarControl, Simulator
 from torcs_lerobot.tasks import make_scenario
@@ -74,3 +74,8 @@ def test_hold_gives_the_last_steps_view_with_every_steps_events():
         assert view.time == reference[-1].time
         np.testing.assert_array_equal(view.sensors, reference[-1].sensors)
         np.testing.assert_array_equal(view.poses, reference[-1].poses)
+
+
+def test_merging_no_events_is_a_step_where_nothing_happened():
+    assert merge_events() == no_events()
+    assert isinstance(merge_events().damage_delta, float)

@@ -116,7 +116,9 @@ def no_events() -> StepEvents:
 
 def merge_events(*events: StepEvents) -> StepEvents:
     """Events of consecutive control steps seen as one env step (merged once, not pairwise: a 10 Hz
-    env step holds 5 control steps)."""
+    env step holds 5 control steps); none at all: nothing happened."""
+    if not events:
+        return no_events()
     if len(events) == 1:
         return events[0]
     return StepEvents(

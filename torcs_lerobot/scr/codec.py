@@ -100,8 +100,10 @@ def first_numbers(text: str, names: Sequence[str]) -> list[float] | None:
     firsts = []
     for name in names:
         start = text.find("(" + name + " ")
+        if start < 0:
+            return None
         end = text.find(")", start)
-        if start < 0 or end < 0:
+        if end < 0:
             return None
         try:
             numbers = list(map(float, text[start + len(name) + 2 : end].split()))

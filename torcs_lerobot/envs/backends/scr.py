@@ -107,7 +107,7 @@ class ScrBackend:
             self._steps += 1
             if (events := self._events(fields)) is not None:
                 happened.append(events)
-        return self._view(fields, merge_events(*happened) if happened else no_events())
+        return self._view(fields, merge_events(*happened))  # none: nothing happened
 
     def close(self) -> None:
         self.client.close()
