@@ -13,7 +13,10 @@ Targets: env >= 0.8x the bare simulator in all four settings.
 Vector: env steps/s of `make_vector_env(N)` (one share of envs per core: the caller's and a
 worker's, shared memory; and, for comparison, 2 workers with an idle caller) and of gymnasium's
 `AsyncVectorEnv` against one env in one process, all at 10 Hz with the camera, fixed action,
-autoreset; measured in alternating rounds, best of each. Target: N envs >= 1.5x one env on 2 cores.
+autoreset; measured in VECTOR_ROUNDS rounds, each measuring one env and then every vector env. The
+target is on the median over rounds of each round's ratio to its own one-env rate (a slow spell of
+the machine then sinks one round, not the result); the ratios of the best rates are reported too.
+Target: N envs >= 1.5x one env on 2 cores.
 Parallel speed-up needs idle cores, so the CPU time per env step of each loop (all its processes,
 psutil) is reported too, with the speed-up it implies on 2 idle cores; check the load average.
 """
@@ -41,7 +44,7 @@ CONTROL = CarControl(steer=0.0, accel=0.2, brake=0.0)
 CONTROL_STEPS = 500  # per round: 10 s of driving on the 800 m straight
 ROUNDS = 10
 VECTOR_SECONDS = 1.5  # per loop and round
-VECTOR_ROUNDS = 3
+VECTOR_ROUNDS = 5
 
 
 def _loops(control_steps_per_step: int, camera: bool) -> tuple[Callable[[], float], Callable[[], float]]:
@@ -145,20 +148,27 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]
 def _vector() -> dict:
     loops = _vector_loops()
     try:
-        best, cpu = dict.fromkeys(loops, 0.0), dict.fromkeys(loops, float("inf"))
+        rates: dict[str, list[float]] = {name: [] for name in loops}
+        cpu = dict.fromkeys(loops, float("inf"))
         for _, measure in loops.values():
             measure()  # warm-up
         for _ in range(VECTOR_ROUNDS):
-            for name, (_, measure) in loops.items():
+            for name, (_, measure) in loops.items():  # one_env first
                 rate, cpu_per_step = measure()
-                best[name], cpu[name] = max(best[name], rate), min(cpu[name], cpu_per_step)
+                rates[name].append(rate)
+                cpu[name] = min(cpu[name], cpu_per_step)
     finally:
         for env, _ in loops.values():
             env.close()
-    one = best["one_env"]
+    best = {name: max(measured) for name, measured in rates.items()}
+    per_round = {name: [rate / one for rate, one in zip(measured, rates["one_env"])]
+                 for name, measured in rates.items() if name != "one_env"}
     return {
         "env_steps_per_s": {name: round(rate, 1) for name, rate in best.items()},
-        "vs_one_env": {name: round(rate / one, 3) for name, rate in best.items() if name != "one_env"},
+        "vs_one_env": {name: round(float(np.median(ratios)), 3) for name, ratios in per_round.items()},
+        "vs_one_env_per_round": {name: [round(ratio, 3) for ratio in ratios] for name, ratios in per_round.items()},
+        "vs_one_env_of_best_rates": {name: round(rate / best["one_env"], 3) for name, rate in best.items()
+                                     if name != "one_env"},
         "cpu_ms_per_env_step_all_processes": {name: round(1000 * seconds, 3) for name, seconds in cpu.items()},
         # What 2 idle cores would give: 2 processes busy at once, each env step costing its CPU time.
         "estimate_vs_one_env_on_2_idle_cores": {

@@ -147,10 +147,12 @@ def test_share_error_is_raised_with_its_traceback_and_ends_the_workers(step_in_c
 
 
 def test_workers_alone_and_the_caller_alone_drive_the_same_trajectories():
-    """Stepping in the caller or only in workers changes where envs run, not what they do."""
+    """Stepping in the caller or only in workers (here, workers that never poll) changes where envs
+    run, not what they do."""
     actions = _actions(12, 2)
     runs = []
-    for options in ({"num_workers": 2, "step_in_caller": False}, {"num_workers": 0, "step_in_caller": True}):
+    for options in ({"num_workers": 2, "step_in_caller": False, "worker_poll_s": 0.0},
+                    {"num_workers": 0, "step_in_caller": True}):  # fmt: skip
         envs = make_vector_env(2, **options, **ENV_KWARGS)
         envs.reset(seed=SEED)
         runs.append([envs.step(action)[0]["agent_pos"].copy() for action in actions])
@@ -168,6 +170,8 @@ def test_bad_arguments_fail_before_any_worker_starts():
         make_vector_env(2, num_workers=2, task="lap")  # 3 shares of 2 envs
     with pytest.raises(ValueError, match="unknown task"):
         make_vector_env(2, task="no_such_task")
+    with pytest.raises(ValueError, match="worker_poll_s must be >= 0"):
+        make_vector_env(2, worker_poll_s=-0.001, task="lap")
 
 
 NO_MAIN_GUARD = """

@@ -16,6 +16,13 @@ resets that env, returns its reset observation, reward 0 and the reset info), in
 cost more per step than an env's own Python; `info["state"]` of every env crosses the processes,
 with its `_state` mask), reset seeds `seed + i`, `call` / `get_attr` / `set_attr`. Workers are started with `spawn`
 (safe with threads and numba), and `close()` ends them all.
+
+An idle worker polls its pipe for `worker_poll_s` (1 ms) before it sleeps in `recv`. On a virtual
+machine a sleeping core is slow to wake and runs slower for a while after; polling through the
+caller's short turn between two steps gave 16 envs on 2 cores 1.50x one env's steps/s instead of
+1.37x (benchmarks/bench_env.py). A worker whose last command came later than that (the caller ran a
+policy's forward pass in between) sleeps at once, so polling never takes a core from the caller's
+own threads for long; 0 turns it off.
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ import contextlib
 import multiprocessing
 import multiprocessing.connection
 import os
+import time
 import traceback
 from multiprocessing.connection import Connection
 from typing import Any
@@ -35,6 +43,7 @@ from gymnasium.vector.utils import batch_space, create_shared_memory, read_from_
 from torcs_lerobot.envs.torcs_env import TorcsEnv
 
 CLOSE_TIMEOUT_S = 10.0  # how long close() waits for a worker before terminating it
+WORKER_POLL_S = 0.001  # how long an idle worker polls for the next command before it sleeps
 
 
 def default_workers(num_envs: int, step_in_caller: bool = True) -> int:
@@ -45,11 +54,16 @@ def default_workers(num_envs: int, step_in_caller: bool = True) -> int:
 
 
 def make_vector_env(
-    num_envs: int, num_workers: int | None = None, step_in_caller: bool = True, **env_kwargs: Any
+    num_envs: int,
+    num_workers: int | None = None,
+    step_in_caller: bool = True,
+    worker_poll_s: float = WORKER_POLL_S,
+    **env_kwargs: Any,
 ) -> TorcsVectorEnv:
     """`num_envs` TorcsEnv(**env_kwargs) stepping together, one share per core (default): the
     caller's and those of `num_workers` worker processes."""
-    return TorcsVectorEnv(num_envs, num_workers=num_workers, step_in_caller=step_in_caller, **env_kwargs)
+    return TorcsVectorEnv(num_envs, num_workers=num_workers, step_in_caller=step_in_caller,
+                          worker_poll_s=worker_poll_s, **env_kwargs)
 
 
 class TorcsVectorEnv(VectorEnv):
@@ -62,10 +76,13 @@ class TorcsVectorEnv(VectorEnv):
         num_workers: int | None = None,
         copy: bool = True,
         step_in_caller: bool = True,
+        worker_poll_s: float = WORKER_POLL_S,
         **env_kwargs: Any,
     ) -> None:
         if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        if not worker_poll_s >= 0:
+            raise ValueError(f"worker_poll_s must be >= 0 seconds (0: workers never poll), got {worker_poll_s}")
         num_workers = default_workers(num_envs, step_in_caller) if num_workers is None else num_workers
         shares = num_workers + int(step_in_caller)
         if num_workers < 0 or not 1 <= shares <= num_envs:
@@ -100,7 +117,7 @@ class TorcsVectorEnv(VectorEnv):
             process = context.Process(
                 target=_worker,
                 name=f"TorcsVectorEnv-worker-{index}",
-                args=(child, envs, num_envs, env_kwargs, shared),  # small: see _worker
+                args=(child, envs, num_envs, env_kwargs, shared, worker_poll_s),  # small: see _worker
                 daemon=True,
             )
             process.start()
@@ -387,8 +404,11 @@ class EnvGroup:
             env.close()
 
 
-def _worker(pipe: Connection, share: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any) -> None:
-    """Hold the envs `share` of all `num_envs`; answer each command with (ok, payload) until "close".
+def _worker(
+    pipe: Connection, share: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any, poll_s: float
+) -> None:
+    """Hold the envs `share` of all `num_envs`; answer each command with (ok, payload) until "close",
+    polling `poll_s` for each before sleeping (see the module's docstring).
 
     The observation space is made here, not passed: pickled (its pixel bounds) it is about 260 KB,
     more than a pipe holds, and a worker that cannot start (a script without a `__main__` guard)
@@ -406,8 +426,15 @@ def _worker(pipe: Connection, share: slice, num_envs: int, env_kwargs: dict[str,
             "set_attr": lambda data: group.set_attr(*data),
         }
         pipe.send((True, None))
+        poll = poll_s
         while True:
+            waiting_since = time.perf_counter()
+            while not pipe.poll() and time.perf_counter() - waiting_since < poll:
+                pass
             command, data = pipe.recv()
+            # Poll for the next command only while commands come within the poll: a caller that takes
+            # longer between steps (a policy's forward pass) would find us asleep anyway.
+            poll = poll_s if time.perf_counter() - waiting_since < poll_s else 0.0
             if command == "close":
                 break
             if command not in commands:

@@ -34,8 +34,7 @@ class EpisodeOutcome:
 def _track_views(views: list[DrivingView]) -> list[Traffic]:
     if not views:
         raise ValueError("views is empty: pass every DrivingView of the episode, the reset view first")
-    tracker = TrafficTracker(views[0].track)
-    return [tracker.update(view) for view in views]
+    return TrafficTracker(views[0].track).update_many(views)
 
 
 def _incident(views: list[DrivingView]) -> tuple[int, str] | None:
