@@ -13,16 +13,20 @@ Targets: env >= 0.8x the bare simulator in all four settings.
 Vector: env steps/s of `make_vector_env(N)` (one share of envs per core: the caller's and a
 worker's, shared memory; and, for comparison, 2 workers with an idle caller) and of gymnasium's
 `AsyncVectorEnv` against one env in one process, all at 10 Hz with the camera, fixed action,
-autoreset; measured in VECTOR_ROUNDS rounds, each measuring one env and then every vector env. The
-target is on the median over rounds of each round's ratio to its own one-env rate (a slow spell of
-the machine then sinks one round, not the result); the ratios of the best rates are reported too.
+autoreset; measured in VECTOR_ROUNDS rounds, in which each vector env is measured right beside one
+env (one before the other, in turn by round). The target is on the median over rounds of those
+paired ratios: the host's load moves from second to second, and a slow spell then sinks one pair,
+not the result. The ratios of the best rates are reported too.
 Target: N envs >= 1.5x one env on 2 cores.
 Parallel speed-up needs idle cores, so the CPU time per env step of each loop (all its processes,
 psutil) is reported too, with the speed-up it implies on 2 idle cores; check the load average.
+`two_processes_one_env_each` is one env here and one in a second process over the same time: the
+ceiling that this machine's 2 cores gave in each round (the host's other load moves it).
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import time
 from collections.abc import Callable
@@ -43,7 +47,7 @@ ACTION = np.array([0.0, 0.2, 0.0], dtype=np.float32)
 CONTROL = CarControl(steer=0.0, accel=0.2, brake=0.0)
 CONTROL_STEPS = 500  # per round: 10 s of driving on the 800 m straight
 ROUNDS = 10
-VECTOR_SECONDS = 1.5  # per loop and round
+VECTOR_SECONDS = 1.0  # per loop and pair
 VECTOR_ROUNDS = 5
 
 
@@ -142,7 +146,53 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]
                               **kwargs)
     async_envs.reset(seed=0)
     loops["gymnasium_async_2_envs"] = (async_envs, stepping(lambda: async_envs.step(np.tile(ACTION, (2, 1))), 2))
+    elsewhere = _OneEnvElsewhere(kwargs)
+
+    def one_env_here_and_elsewhere() -> tuple[float, float]:
+        elsewhere.start()
+        rate, cpu_per_step = stepping(single_step, 1)()
+        other_steps, other_seconds = elsewhere.result()
+        steps = rate * VECTOR_SECONDS + other_steps
+        return rate + other_steps / other_seconds, cpu_per_step * rate * VECTOR_SECONDS / steps
+
+    loops["two_processes_one_env_each"] = (elsewhere, one_env_here_and_elsewhere)
     return loops
+
+
+class _OneEnvElsewhere:
+    """One env stepping in a second process while this one steps its own: what 2 cores give two
+    independent processes, the most any vector env could reach in the same round."""
+
+    def __init__(self, kwargs: dict) -> None:
+        context = multiprocessing.get_context("spawn")
+        self._pipe, child = context.Pipe()
+        self._process = context.Process(target=_step_one_env_on_request, args=(child, kwargs), daemon=True)
+        self._process.start()
+
+    def start(self) -> None:
+        self._pipe.send(VECTOR_SECONDS)
+
+    def result(self) -> tuple[int, float]:
+        return self._pipe.recv()
+
+    def close(self) -> None:
+        self._pipe.send(None)
+        self._process.join(10)
+
+
+def _step_one_env_on_request(pipe, kwargs: dict) -> None:
+    """Step one env for the seconds asked, answering (steps, seconds), until asked None."""
+    env = gym.make(ENV_ID, **kwargs)
+    env.reset(seed=0)
+    while (seconds := pipe.recv()) is not None:
+        steps, started = 0, time.perf_counter()
+        while (elapsed := time.perf_counter() - started) < seconds:
+            _, _, terminated, truncated, _ = env.step(ACTION)
+            steps += 1
+            if terminated or truncated:
+                env.reset()
+        pipe.send((steps, elapsed))
+    env.close()
 
 
 def _vector() -> dict:
@@ -150,19 +200,21 @@ def _vector() -> dict:
     try:
         rates: dict[str, list[float]] = {name: [] for name in loops}
         cpu = dict.fromkeys(loops, float("inf"))
+        per_round: dict[str, list[float]] = {name: [] for name in loops if name != "one_env"}
         for _, measure in loops.values():
             measure()  # warm-up
-        for _ in range(VECTOR_ROUNDS):
-            for name, (_, measure) in loops.items():  # one_env first
-                rate, cpu_per_step = measure()
-                rates[name].append(rate)
-                cpu[name] = min(cpu[name], cpu_per_step)
+        for round_ in range(VECTOR_ROUNDS):
+            for name in per_round:  # each beside one env, measured right before or after it (in turn)
+                pair = {}
+                for which in (("one_env", name) if round_ % 2 == 0 else (name, "one_env")):
+                    pair[which], cpu_per_step = loops[which][1]()
+                    rates[which].append(pair[which])
+                    cpu[which] = min(cpu[which], cpu_per_step)
+                per_round[name].append(pair[name] / pair["one_env"])
     finally:
         for env, _ in loops.values():
             env.close()
     best = {name: max(measured) for name, measured in rates.items()}
-    per_round = {name: [rate / one for rate, one in zip(measured, rates["one_env"])]
-                 for name, measured in rates.items() if name != "one_env"}
     return {
         "env_steps_per_s": {name: round(rate, 1) for name, rate in best.items()},
         "vs_one_env": {name: round(float(np.median(ratios)), 3) for name, ratios in per_round.items()},

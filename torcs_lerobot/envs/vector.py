@@ -17,12 +17,13 @@ cost more per step than an env's own Python; `info["state"]` of every env crosse
 with its `_state` mask), reset seeds `seed + i`, `call` / `get_attr` / `set_attr`. Workers are started with `spawn`
 (safe with threads and numba), and `close()` ends them all.
 
-An idle worker polls its pipe for `worker_poll_s` (1 ms) before it sleeps in `recv`. On a virtual
-machine a sleeping core is slow to wake and runs slower for a while after; polling through the
-caller's short turn between two steps gave 16 envs on 2 cores 1.50x one env's steps/s instead of
-1.37x (benchmarks/bench_env.py). A worker whose last command came later than that (the caller ran a
-policy's forward pass in between) sleeps at once, so polling never takes a core from the caller's
-own threads for long; 0 turns it off.
+An idle worker polls its pipe for `worker_poll_s` (1 ms) before it sleeps in `recv`: on these
+virtual machines a sleeping worker is slow to wake and steps slower for a while after. Polling
+through the caller's short turn between two steps, a 16-env step on 2 cores took 3.63 ms instead
+of 3.92 (the worker woke in 18 us instead of 32 and stepped its envs 3 % faster), and paired runs
+gave 1.47-1.54x one env's steps/s instead of 1.31-1.37x. A worker whose last command came later
+than its poll (the caller ran a policy's forward pass in between) sleeps at once, so polling never
+takes a core from the caller's own threads for long; 0 turns it off.
 """
 
 from __future__ import annotations
