@@ -20,8 +20,10 @@ from torcs_lerobot.tracks import TrackGeometry, kernels
 KMH = 1 / 3.6
 
 
-def wrap_distance(delta: float, length: float) -> float:
-    """A distance difference on a closed loop, folded into [-length/2, length/2)."""
+@njit(cache=True)
+def wrap_distance(delta, length):
+    """A distance difference (a float, or an array of them) on a closed loop, folded into
+    [-length/2, length/2)."""
     return (delta + length / 2) % length - length / 2
 
 
@@ -58,8 +60,9 @@ class TrafficTracker:
         return self.update_many([view])[0]
 
     def update_many(self, views: Sequence[DrivingView]) -> list[Traffic]:
-        """`update` of each view in turn, vectorised over the views: judging a whole episode view by
-        view cost about 20 us a view, most of it Python around one `locate` call."""
+        """`update` of each view in turn, in one numba pass over them (`_follow_cars`): the judge
+        tracks whole episodes, which view by view cost 13-38 us a view, most of it Python around
+        each `locate` call."""
         traffic: list[Traffic] = []
         for n, run in itertools.groupby(views, key=lambda view: len(view.poses)):
             traffic += self._update_run(list(run), n)
@@ -116,11 +119,11 @@ def _follow_cars(px, py, times, hints, first, start_raw, start_s, start_time, st
             raw[car], lateral[t, car], hints[car] = kernels.locate(px[t, car], py[t, car], hints[car], *track)
         if t == 0 and first:
             start_raw = raw.copy()
-            start_s = raw[0] + ((raw - raw[0] + length / 2) % length - length / 2)
+            start_s = raw[0] + wrap_distance(raw - raw[0], length)
             start_time, start_speed = times[0], np.full(n, np.nan)
         dt = times[t] - start_time
         for car in range(n):
-            moved = (raw[car] - start_raw[car] + length / 2) % length - length / 2
+            moved = wrap_distance(raw[car] - start_raw[car], length)
             s[t, car] = start_s[car] + moved
             speed[t, car] = moved / dt if dt > 0 else start_speed[car]
         start_raw, start_s, start_time, start_speed = raw.copy(), s[t], times[t], speed[t]
