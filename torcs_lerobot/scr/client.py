@@ -11,7 +11,7 @@ import contextlib
 import socket
 import struct
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -149,10 +149,7 @@ class ScrClient:
         """Answer the current state with `control` without waiting for the next one (`step` without its
         receive; `first_state` then waits for it): work done in between overlaps the server's step."""
         state = self.first_state()
-        gear = control.gear
-        if gear is None:
-            gear = shift(*(state[name][0] for name in GEARBOX_FIELDS))
-        self._answer(control, gear)
+        self._answer(control, (state[name][0] for name in GEARBOX_FIELDS))
 
     def answer_next(self, control: CarControl) -> Mapping[str, list[float]]:
         """Answer the next state with `control` and return that state: what a held action does with
@@ -166,7 +163,10 @@ class ScrClient:
             return state
         return self._receive_state(answer=control)
 
-    def _answer(self, control: CarControl, gear: int) -> None:
+    def _answer(self, control: CarControl, gearbox_inputs: Iterable[float]) -> None:
+        """Send `control`; without a gear of its own, the gearbox picks one from `gearbox_inputs`
+        (the state's GEARBOX_FIELDS, read only then)."""
+        gear = shift(*gearbox_inputs) if control.gear is None else control.gear
         command = (control.steer, control.accel, control.brake, gear, control.clutch, control.focus, control.meta)
         if command != self._last_command:  # a 10 Hz env holds one command for 5 steps: encode it once
             steer, accel, brake, gear, clutch, focus, meta = command
@@ -227,7 +227,7 @@ class ScrClient:
                 deadline = time.monotonic() + self.timeout
                 continue
             if answer is not None and (inputs := first_numbers(text, GEARBOX_FIELDS)) is not None:
-                self._answer(answer, shift(*inputs) if answer.gear is None else answer.gear)
+                self._answer(answer, inputs)
                 return self._converted(text)  # after the answer: while the server steps
             parsed = self._converted(text)
             if parsed:
