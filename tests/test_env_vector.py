@@ -14,8 +14,11 @@ from _hub_fixtures import subprocess_env
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from torcs_lerobot.driving import DrivingView
+from torcs_lerobot.envs.frames import MAX_CARS, SharedFrames
 from torcs_lerobot.envs.torcs_env import TorcsEnv
 from torcs_lerobot.envs.vector import TorcsVectorEnv, make_vector_env, merge_infos
+from torcs_lerobot.render.camera import CameraRenderer
+from torcs_lerobot.tracks import load_track
 
 NUM_ENVS = 3
 SEED = 11
@@ -208,3 +211,55 @@ def test_batched_merge_matches_gymnasium():
         if record is not None:
             want = _GymnasiumMerge(len(infos))._add_info(want, record, i)
     _assert_same_infos(merge_infos(infos), want)
+
+
+def test_a_masked_reset_renders_only_the_envs_it_resets():
+    """Frames are rendered by whichever process is free: a masked reset changes only its envs' frames,
+    each the one a single env shows after the same reset."""
+    envs = make_vector_env(3, num_workers=1, **ENV_KWARGS)
+    before, _ = envs.reset(seed=SEED)
+    envs.step(np.tile([0.0, 1.0, 0.0], (3, 1)))  # every env moves on
+    moved = envs.step(np.tile([0.0, 1.0, 0.0], (3, 1)))[0]
+    after, info = envs.reset(seed=[None, SEED + 7, None], options={"reset_mask": np.array([False, True, False])})
+    envs.close()
+    assert info["_dist_raced"].tolist() == [False, True, False]
+    single = TorcsEnv(**ENV_KWARGS)
+    np.testing.assert_array_equal(after["pixels"][1], single.reset(seed=SEED + 7)[0]["pixels"])
+    for i in (0, 2):  # not reset: the frame of the last step, in the caller's share and in the worker's
+        np.testing.assert_array_equal(after["pixels"][i], moved["pixels"][i])
+        assert not np.array_equal(after["pixels"][i], before["pixels"][i])
+
+
+def test_shared_frames_render_each_posted_frame_once_as_the_env_does():
+    size = ENV_KWARGS["image_size"]
+    env = TorcsEnv(task="traffic", image_size=size)
+    observation, _ = env.reset(seed=SEED)
+    frames = SharedFrames(3, size, multiprocessing.get_context("spawn"))
+    pixels = np.zeros((3, *size, 3), dtype=np.uint8)
+    frames.attach(pixels)
+    frames.expect([0, 2])
+    assert not frames.all_done()
+    frames.post(2, env.scenario.track, env.view.poses, env.view.dims)
+    assert frames.render_next(slice(0, 1))  # none of its own posted: it takes env 2's
+    assert not frames.render_next(slice(0, 1))  # rendered once
+    np.testing.assert_array_equal(pixels[2], observation["pixels"])
+    assert not pixels[0].any() and not pixels[1].any()
+
+    crowd = np.repeat(env.view.poses, 3, axis=0)[: MAX_CARS + 1]  # more cars than a job holds
+    crowd_dims = np.repeat(env.view.dims, 3, axis=0)[: MAX_CARS + 1]
+    frames.post(0, env.scenario.track, crowd, crowd_dims)  # rendered where it was posted
+    assert frames.all_done() and frames.finish(slice(0, 1), [])
+    camera = CameraRenderer(load_track(env.scenario.track), height=size[0], width=size[1])
+    np.testing.assert_array_equal(pixels[0], camera.render(crowd, crowd_dims, 0))
+
+
+def test_waiting_for_frames_stops_when_a_worker_has_something_to_say():
+    """A worker that failed while rendering sends its error: the caller stops waiting for its frames."""
+    frames = SharedFrames(2, ENV_KWARGS["image_size"], multiprocessing.get_context("spawn"))
+    frames.attach(np.zeros((2, *ENV_KWARGS["image_size"], 3), dtype=np.uint8))
+    frames.expect([1])  # never posted
+    ours, theirs = multiprocessing.Pipe()
+    theirs.send((False, "the worker's traceback"))
+    assert not frames.finish(slice(0, 1), [ours])
+    with pytest.raises(ValueError, match="pixels must have shape"):
+        frames.attach(np.zeros((2, 8, 8, 3), dtype=np.uint8))

@@ -122,6 +122,9 @@ class TorcsEnv(gym.Env):
         self._previous_actions = (0.0,) * 6  # steer, accel, brake at t-1, then at t-2
         self._slow_since: float | None = None
         self._frame: np.ndarray | None = None
+        # Set by a vector env that renders the camera frames itself (`envs.frames`): observations
+        # then come without "pixels", which the vector env fills in.
+        self.frame_elsewhere = False
         self._states: list[dict[str, Any]] = []  # info["state"] of every step of the episode, for the judge
         self._outcome: tuple[bool, int] | None = None  # (is_success, behaviour) once the episode has ended
         self._steps = 0
@@ -206,6 +209,8 @@ class TorcsEnv(gym.Env):
 
     def _observation(self, sensors: np.ndarray, speeds: list[float], damage: float) -> dict[str, np.ndarray]:
         aux = np.array((*speeds, *self._previous_actions, damage), dtype=np.float32)  # AUX_NAMES order
+        if self.frame_elsewhere:
+            return {"agent_pos": aux, "sensors": sensors.copy()}
         pixels = self._camera_frame() if self.observe_image else np.zeros((*self.image_size, 3), dtype=np.uint8)
         return {"pixels": pixels, "agent_pos": aux, "sensors": sensors.copy()}
 

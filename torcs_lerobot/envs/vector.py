@@ -41,6 +41,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space, create_shared_memory, read_from_shared_memory
 
+from torcs_lerobot.envs.frames import SharedFrames
 from torcs_lerobot.envs.torcs_env import TorcsEnv
 
 CLOSE_TIMEOUT_S = 10.0  # how long close() waits for a worker before terminating it
@@ -59,12 +60,13 @@ def make_vector_env(
     num_workers: int | None = None,
     step_in_caller: bool = True,
     worker_poll_s: float = WORKER_POLL_S,
+    share_frames: bool = True,
     **env_kwargs: Any,
 ) -> TorcsVectorEnv:
     """`num_envs` TorcsEnv(**env_kwargs) stepping together, one share per core (default): the
     caller's and those of `num_workers` worker processes."""
     return TorcsVectorEnv(num_envs, num_workers=num_workers, step_in_caller=step_in_caller,
-                          worker_poll_s=worker_poll_s, **env_kwargs)
+                          worker_poll_s=worker_poll_s, share_frames=share_frames, **env_kwargs)
 
 
 class TorcsVectorEnv(VectorEnv):
@@ -78,6 +80,7 @@ class TorcsVectorEnv(VectorEnv):
         copy: bool = True,
         step_in_caller: bool = True,
         worker_poll_s: float = WORKER_POLL_S,
+        share_frames: bool = True,
         **env_kwargs: Any,
     ) -> None:
         if num_envs < 1:
@@ -96,6 +99,8 @@ class TorcsVectorEnv(VectorEnv):
         self.single_action_space = probe.action_space
         self.metadata = {**probe.metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
         self.render_mode = probe.render_mode
+        frames_here = share_frames and probe.observe_image and probe.camera == "ours"
+        image_size = probe.image_size
         probe.close()
         self.num_envs = num_envs
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -106,6 +111,10 @@ class TorcsVectorEnv(VectorEnv):
         context = multiprocessing.get_context("spawn")
         shared = create_shared_memory(self.single_observation_space, n=num_envs, ctx=context)
         self._observations = read_from_shared_memory(self.single_observation_space, shared, n=num_envs)
+        # camera frames rendered by whichever process is free (see envs.frames), or by each env itself
+        self._frames = SharedFrames(num_envs, image_size, context) if frames_here else None
+        if self._frames is not None:
+            self._frames.attach(self._observations["pixels"])
         bounds = np.linspace(0, num_envs, shares + 1).round().astype(int)
         slices = [slice(int(start), int(stop)) for start, stop in zip(bounds[:-1], bounds[1:])]
         # the caller's share (the first), then one per worker
@@ -118,14 +127,15 @@ class TorcsVectorEnv(VectorEnv):
             process = context.Process(
                 target=_worker,
                 name=f"TorcsVectorEnv-worker-{index}",
-                args=(child, envs, num_envs, env_kwargs, shared, worker_poll_s),  # small: see _worker
+                args=(child, envs, num_envs, env_kwargs, shared, self._frames, worker_poll_s),  # small: see _worker
                 daemon=True,
             )
             process.start()
             child.close()
             self._pipes.append(parent)
             self._processes.append(process)
-        own = self._run_own(lambda: EnvGroup(self._own, env_kwargs, self._observations)) if step_in_caller else None
+        own = (self._run_own(lambda: EnvGroup(self._own, env_kwargs, self._observations, self._frames))
+               if step_in_caller else None)
         self._group = own[1] if own and own[0] else None  # set first: a worker's error closes it too
         self._gather(own)  # every share built its envs (or raised)
 
@@ -148,14 +158,19 @@ class TorcsVectorEnv(VectorEnv):
         def requests(envs: slice) -> list:
             return [(seeds[i], options) if mask[i] else None for i in range(envs.start, envs.stop)]
 
+        if self._frames is not None:
+            self._frames.expect(np.flatnonzero(mask).tolist())
         for pipe, envs in zip(self._pipes, self._slices):
             pipe.send(("reset", requests(envs)))
         own = self._run_own(lambda: self._group.reset(requests(self._own))) if self._group else None
-        infos = self._merge_infos(self._gather(own))  # first: the observations are in once every share answered
+        infos = self._merge_infos(self._gather(own))  # while the workers may still render frames
+        self._finish_frames()
         return self._read_observations(), infos
 
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        if self._frames is not None:
+            self._frames.expect(range(self.num_envs))
         for pipe, envs in zip(self._pipes, self._slices):
             pipe.send(("step", actions[envs].tolist()))  # a list pickles 10x faster than an array
         own = self._run_own(lambda: self._group.step(actions[self._own].tolist())) if self._group else None
@@ -170,7 +185,9 @@ class TorcsVectorEnv(VectorEnv):
             terminations[envs] = worker_terminations
             truncations[envs] = worker_truncations
             infos.append(worker_infos)
-        return self._read_observations(), rewards, terminations, truncations, self._merge_infos(infos)
+        merged = self._merge_infos(infos)  # while the workers may still render frames
+        self._finish_frames()
+        return self._read_observations(), rewards, terminations, truncations, merged
 
     def render(self) -> tuple[np.ndarray | None, ...]:
         return self.call("render")
@@ -232,31 +249,47 @@ class TorcsVectorEnv(VectorEnv):
             return False, traceback.format_exc()
 
     def _gather(self, own: tuple[bool, Any] | None = None) -> list[Any]:
-        """Every share's answer to the command just sent (`own`: the caller's, from `_run_own`, first);
-        a share's error is raised here, once every worker answered."""
+        """Every share's answer to the command just sent (`own`: the caller's, from `_run_own`, first),
+        rendering posted frames while none has come; a share's error is raised here, once every
+        worker answered."""
         answers: list[Any] = [None] * len(self._pipes)
-        errors: list[tuple[int, str]] = []
+        errors: list[tuple[int, str]] = []  # (-1 for the caller, else the worker's index, error)
         if own is not None and not own[0]:
             errors.append((-1, f"the caller's envs {self._own.start}..{self._own.stop - 1}: {own[1]}"))
         waiting = dict(zip(self._pipes, range(len(self._pipes))))
         while waiting:  # in the order they answer: the first answer is unpickled while others still step
-            for pipe in multiprocessing.connection.wait(list(waiting)):
+            rendered = self._frames is not None and not errors and self._frames.render_next(self._own)
+            for pipe in multiprocessing.connection.wait(list(waiting), timeout=0 if rendered else None):
                 index = waiting.pop(pipe)
-                try:
-                    ok, payload = pipe.recv()
-                except EOFError:
-                    ok, payload = False, (
-                        "the worker process died (killed, out of memory, or it could not start: a script "
-                        "that makes a vector env needs `if __name__ == \"__main__\":`, see the worker's error above)"
-                    )
+                ok, answers[index] = self._receive(index)
                 if not ok:
-                    envs = self._slices[index]
-                    errors.append((index, f"worker {index} (envs {envs.start}..{envs.stop - 1}): {payload}"))
-                answers[index] = payload
+                    errors.append((index, answers[index]))
         if errors:
             self.close()
             raise RuntimeError("TorcsVectorEnv: " + "\n".join(error for _, error in sorted(errors)))
         return answers if own is None else [own[1], *answers]
+
+    def _receive(self, index: int) -> tuple[bool, Any]:
+        """(ok, payload) from worker `index`; not ok: the error, naming the worker and its envs."""
+        try:
+            ok, payload = self._pipes[index].recv()
+        except EOFError:
+            ok, payload = False, (
+                "the worker process died (killed, out of memory, or it could not start: a script "
+                "that makes a vector env needs `if __name__ == \"__main__\":`, see the worker's error above)"
+            )
+        if ok:
+            return True, payload
+        envs = self._slices[index]
+        return False, f"worker {index} (envs {envs.start}..{envs.stop - 1}): {payload}"
+
+    def _finish_frames(self) -> None:
+        """Render the frames still posted and wait for those the workers took; raise a worker's error."""
+        if self._frames is None or self._frames.finish(self._own, self._pipes):
+            return
+        errors = [self._receive(index)[1] for index, pipe in enumerate(self._pipes) if pipe.poll()]
+        self.close()
+        raise RuntimeError("TorcsVectorEnv: a worker failed while rendering frames: " + "\n".join(errors))
 
     def _merge_infos(self, worker_infos: list[list[dict[str, Any] | None]]) -> dict[str, Any]:
         """The workers' per-env infos merged as gymnasium merges them (None: env not reset)."""
@@ -342,9 +375,12 @@ def _empty_batch(value: Any, n: int) -> np.ndarray:
 
 class EnvGroup:
     """The envs of one share, stepped in turn by one process (a worker, or the caller), each
-    observation written into the shared `views` (numpy views of every env's slot)."""
+    observation written into the shared `views` (numpy views of every env's slot); with `frames`,
+    each env's camera frame is posted there instead, for any process to render."""
 
-    def __init__(self, share: slice, env_kwargs: dict[str, Any], views: dict[str, np.ndarray]) -> None:
+    def __init__(
+        self, share: slice, env_kwargs: dict[str, Any], views: dict[str, np.ndarray], frames: SharedFrames | None
+    ) -> None:
         self.first = share.start
         self.envs: list[TorcsEnv] = []
         try:
@@ -353,11 +389,17 @@ class EnvGroup:
             self.close()
             raise
         self.views = views
+        self.frames = frames
+        for env in self.envs:
+            env.frame_elsewhere = frames is not None
         self.pending_reset = [False] * len(self.envs)  # next-step autoreset: this env ended at the previous step
 
     def _publish(self, k: int, observation: dict[str, np.ndarray]) -> None:
         for key, value in observation.items():
             self.views[key][self.first + k] = value
+        if self.frames is not None:
+            view = self.envs[k].view
+            self.frames.post(self.first + k, self.envs[k].scenario.track, view.poses, view.dims)
 
     def step(self, actions: list) -> tuple[list, list, list, list]:
         rewards, terminations, truncations, infos = [], [], [], []
@@ -406,10 +448,17 @@ class EnvGroup:
 
 
 def _worker(
-    pipe: Connection, share: slice, num_envs: int, env_kwargs: dict[str, Any], shared: Any, poll_s: float
+    pipe: Connection,
+    share: slice,
+    num_envs: int,
+    env_kwargs: dict[str, Any],
+    shared: Any,
+    frames: SharedFrames | None,
+    poll_s: float,
 ) -> None:
     """Hold the envs `share` of all `num_envs`; answer each command with (ok, payload) until "close",
-    polling `poll_s` for each before sleeping (see the module's docstring).
+    then render posted frames while the step lasts (`frames`), and poll `poll_s` for the next
+    command before sleeping (see the module's docstring).
 
     The observation space is made here, not passed: pickled (its pixel bounds) it is about 260 KB,
     more than a pipe holds, and a worker that cannot start (a script without a `__main__` guard)
@@ -419,7 +468,10 @@ def _worker(
         probe = TorcsEnv(**env_kwargs)  # builds no race
         space = probe.observation_space
         probe.close()
-        group = EnvGroup(share, env_kwargs, read_from_shared_memory(space, shared, n=num_envs))
+        views = read_from_shared_memory(space, shared, n=num_envs)
+        if frames is not None:
+            frames.attach(views["pixels"])
+        group = EnvGroup(share, env_kwargs, views, frames)
         commands = {
             "step": group.step,
             "reset": group.reset,
@@ -441,6 +493,8 @@ def _worker(
             if command not in commands:
                 raise ValueError(f"unknown command {command!r}")
             pipe.send((True, commands[command](data)))
+            if frames is not None:
+                frames.render_while_expected(share, pipe)
     except KeyboardInterrupt:
         pass  # the main process is being interrupted too; it closes us
     except Exception:
