@@ -11,7 +11,8 @@ other load on a shared machine does not skew them.
 Targets: env >= 0.8x the bare simulator in all four settings.
 
 Vector: env steps/s of `make_vector_env(N)` (one share of envs per core: the caller's and a
-worker's, shared memory; and, for comparison, 2 workers with an idle caller) and of gymnasium's
+worker's, shared memory, frames rendered by whichever process is free; and, for comparison, 2
+workers with an idle caller, and 16 envs whose frames are rendered where they step) and of gymnasium's
 `AsyncVectorEnv` against one env in one process, all at 10 Hz with the camera, fixed action,
 autoreset; measured in VECTOR_ROUNDS rounds, in which each vector env is measured right beside one
 env (one before the other, in turn by round). The target is on the median over rounds of those
@@ -142,6 +143,11 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]
             ours.reset(seed=0)
             actions = np.tile(ACTION, (num_envs, 1))
             loops[f"ours_{num_envs}_envs_{name}"] = (ours, stepping(lambda e=ours, a=actions: e.step(a), num_envs))
+    unshared = make_vector_env(16, num_workers=1, share_frames=False, **kwargs)
+    unshared.reset(seed=0)
+    actions_16 = np.tile(ACTION, (16, 1))
+    loops["without_shared_frames_16_envs_caller_and_1_worker"] = (
+        unshared, stepping(lambda: unshared.step(actions_16), 16))
     async_envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"},
                               **kwargs)
     async_envs.reset(seed=0)

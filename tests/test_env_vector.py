@@ -1,6 +1,6 @@
 """Our vector env: the same trajectories as single envs, gymnasium's autoreset and info merging,
-`info["state"]` from every share (the caller's and the workers'), errors surfaced, and no process
-left after close()."""
+`info["state"]` from every share (the caller's and the workers'), frames rendered by any process
+as each env would render them, errors surfaced, and no process left after close()."""
 
 from __future__ import annotations
 
@@ -150,20 +150,24 @@ def test_share_error_is_raised_with_its_traceback_and_ends_the_workers(step_in_c
 
 
 def test_workers_alone_and_the_caller_alone_drive_the_same_trajectories():
-    """Stepping in the caller or only in workers (here, workers that never poll) changes where envs
-    run, not what they do."""
+    """Stepping in the caller or only in workers (here, workers that never poll), and rendering the
+    frames in any process or where each env steps, changes where the work runs, not what it gives."""
     actions = _actions(12, 2)
     runs = []
     for options in ({"num_workers": 2, "step_in_caller": False, "worker_poll_s": 0.0},
-                    {"num_workers": 0, "step_in_caller": True}):  # fmt: skip
+                    {"num_workers": 0, "step_in_caller": True},
+                    {"num_workers": 1, "share_frames": False}):  # fmt: skip
         envs = make_vector_env(2, **options, **ENV_KWARGS)
         envs.reset(seed=SEED)
-        runs.append([envs.step(action)[0]["agent_pos"].copy() for action in actions])
+        steps = [envs.step(action)[0] for action in actions]
+        runs.append({key: np.array([step[key] for step in steps]) for key in ("agent_pos", "pixels")})
         assert len([c for c in multiprocessing.active_children() if c.name.startswith("TorcsVectorEnv")]) == (
             options["num_workers"]
         )
         envs.close()
-    np.testing.assert_array_equal(np.array(runs[0]), np.array(runs[1]))
+    for run in runs[1:]:
+        for key, values in run.items():
+            np.testing.assert_array_equal(values, runs[0][key], err_msg=key)
 
 
 def test_bad_arguments_fail_before_any_worker_starts():

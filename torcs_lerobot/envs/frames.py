@@ -11,8 +11,8 @@ merging the workers' infos) overlaps the workers' rendering.
 
 A job's life: `PENDING` (the env has yet to step; set by the caller before it sends the command)
 -> `POSTED` -> `TAKEN` -> `DONE`. One lock guards the changes, so a job is rendered exactly once.
-The frames are the ones the env renders itself (the same `CameraRenderer`, one per track and
-process), written straight into the vector env's shared observations.
+The frames are the ones the env renders itself (the same `CameraRenderer`, one per env in each
+process), written into the vector env's shared observations.
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ class SharedFrames:
         self._tracks = np.frombuffer(self._raw["tracks"], dtype=f"S{TRACK_NAME_BYTES}")
         self._states = np.frombuffer(self._raw["states"], dtype=np.int8)
         self._state_bytes = memoryview(self._raw["states"]).cast("B")
-        self._cameras: dict[bytes, CameraRenderer] = {}
+        self._cameras: dict[int, tuple[bytes, CameraRenderer]] = {}  # env -> (its track, its camera here)
         self._pixels: np.ndarray | None = None
 
     def attach(self, pixels: np.ndarray) -> None:
@@ -95,13 +95,10 @@ class SharedFrames:
         with self._lock:
             self._states[i] = POSTED
 
-    def cancel(self) -> None:
-        """Forget jobs still expected or posted (a share failed): nobody waits for them."""
-        with self._lock:
-            self._states[(self._states == PENDING) | (self._states == POSTED)] = DONE
-
     def render_next(self, prefer: slice) -> bool:
         """Render one posted job, of an env in `prefer` if there is one; False when none is posted."""
+        if POSTED not in bytes(self._state_bytes):  # a look without the lock: a waiting worker looks often
+            return False
         with self._lock:
             states = bytes(self._state_bytes)
             i = states.find(POSTED, prefer.start, prefer.stop)
@@ -138,10 +135,13 @@ class SharedFrames:
         return not any(bytes(self._state_bytes))
 
     def _render(self, i: int, track: bytes, poses: np.ndarray, dims: np.ndarray) -> None:
-        camera = self._cameras.get(track)
-        if camera is None:
+        """Env `i`'s frame, by this process's camera for env `i`: one per env, as each env has its own,
+        so that the cars' track positions are looked up from hints of that env's earlier frames."""
+        name, camera = self._cameras.get(i, (None, None))
+        if name != track:
             height, width = self.image_size
-            camera = self._cameras[track] = CameraRenderer(load_track(track.decode()), height=height, width=width)
+            camera = CameraRenderer(load_track(track.decode()), height=height, width=width)
+            self._cameras[i] = track, camera
         self._pixels[i] = camera.render(poses, dims, 0)
         with self._lock:
             self._states[i] = DONE

@@ -24,6 +24,14 @@ of 3.92 (the worker woke in 18 us instead of 32 and stepped its envs 3 % faster)
 gave 1.47-1.54x one env's steps/s instead of 1.31-1.37x. A worker whose last command came later
 than its poll (the caller ran a policy's forward pass in between) sleeps at once, so polling never
 takes a core from the caller's own threads for long; 0 turns it off.
+
+With the camera (`observe_image`, our renderer), the frames are rendered by whichever process is
+free (`share_frames`, the default; `envs.frames`): each env posts its frame as a render job once it
+has stepped, and a process that is ahead renders the other's jobs instead of waiting at the step's
+end, while the caller's unpickling and merging overlap the workers' rendering. Rendering is about
+half of a step, so this evens out most of what one share costs more than the other in a step (its
+envs' episodes ending, the host holding up one core). In three A/B runs of 6 paired rounds on
+2 cores, 16 envs stepped 1.54-1.62x one env's steps/s with shared frames and 1.30-1.45x without.
 """
 
 from __future__ import annotations
@@ -71,7 +79,7 @@ def make_vector_env(
 
 class TorcsVectorEnv(VectorEnv):
     """`num_envs` copies of `TorcsEnv(**env_kwargs)`, split over `num_workers` processes and, with
-    `step_in_caller`, the calling process."""
+    `step_in_caller`, the calling process; with `share_frames`, any of them renders any env's frame."""
 
     def __init__(
         self,
