@@ -10,7 +10,8 @@ other instead of waiting at the step's end, and the caller's own work on the ste
 merging the workers' infos) overlaps the workers' rendering.
 
 A job's life: `PENDING` (the env has yet to step; set by the caller before it sends the command)
--> `POSTED` -> `TAKEN` -> `DONE`. One lock guards the changes, so a job is rendered exactly once.
+-> `POSTED` -> `TAKEN` -> `DONE`. Jobs are posted, taken and done under one lock, so each is
+rendered exactly once and its frame is complete before anyone reads it.
 The frames are the ones the env renders itself (the same `CameraRenderer`, one per env in each
 process), written into the vector env's shared observations.
 """
@@ -82,7 +83,7 @@ class SharedFrames:
 
     def post(self, i: int, track: str, poses: np.ndarray, dims: np.ndarray) -> None:
         """Env `i` stepped: its frame shows `poses` / `dims` (one row per car, the ego first) on `track`."""
-        name = track.encode()
+        name = str(track).encode()
         cars = poses.shape[0]
         if cars > MAX_CARS or len(name) > TRACK_NAME_BYTES:  # does not fit a job: render it here
             self._states[i] = TAKEN
