@@ -9,7 +9,9 @@ import pytest
 import torcs_lerobot  # noqa: F401
 from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.envs.torcs_env import AUX_NAMES, FAILURE_REWARD, TorcsEnv
-from torcs_lerobot.sim import SCR_VECTOR_NAMES
+from torcs_lerobot.render import CameraRenderer
+from torcs_lerobot.sim import SCR_VECTOR_NAMES, CarSpawn, Scenario
+from torcs_lerobot.tracks import available_tracks
 
 CRUISE = np.array([0.0, 0.3, 0.0], dtype=np.float32)
 
@@ -95,3 +97,23 @@ def test_vector_envs(mode):
     assert rewards.shape == (2,) and not terminated.any()
     assert not np.array_equal(observations["sensors"][0], observations["sensors"][1])
     envs.close()
+
+
+def test_a_reset_frame_does_not_depend_on_the_last_episode():
+    """dirt-2 passes within 40 m of its start 711 m on: a camera still holding the track positions of
+    its warm-up frame (at the start) or of the last episode once drew a race starting there from the
+    first leg."""
+    if "dirt/dirt-2" not in available_tracks():
+        pytest.skip("TORCS track data (torcs-data) is not installed")
+
+    def scenario(s: float) -> dict:
+        return {"scenario": Scenario(track="dirt/dirt-2", ego=CarSpawn(s, 0.0, 10.0), name=f"dirt-2 at {s} m")}
+
+    env = TorcsEnv(task="lap", image_size=(24, 40))
+    for previous in (None, 0.0):  # a new env (its camera warmed up at the start), then after an episode
+        if previous is not None:
+            env.reset(seed=0, options=scenario(previous))
+            env.step(np.array([0.0, 0.5, 0.0], dtype=np.float32))
+        observation, _ = env.reset(seed=0, options=scenario(711.0))
+        camera = CameraRenderer(env.view.track, height=24, width=40)  # knows nothing of earlier frames
+        np.testing.assert_array_equal(observation["pixels"], camera.render(env.view.poses, env.view.dims, 0))

@@ -18,7 +18,7 @@ from torcs_lerobot.envs.frames import MAX_CARS, SharedFrames
 from torcs_lerobot.envs.torcs_env import TorcsEnv
 from torcs_lerobot.envs.vector import TorcsVectorEnv, make_vector_env, merge_infos
 from torcs_lerobot.render.camera import CameraRenderer
-from torcs_lerobot.tracks import load_track
+from torcs_lerobot.tracks import available_tracks, load_track
 
 NUM_ENVS = 3
 SEED = 11
@@ -243,7 +243,7 @@ def test_shared_frames_render_each_posted_frame_once_as_the_env_does():
     frames.attach(pixels)
     frames.expect([0, 2])
     assert not frames.all_done()
-    frames.post(2, env.scenario.track, env.view.poses, env.view.dims)
+    frames.post(2, env.scenario.track, env.view.poses, env.view.dims, new_episode=True)
     assert frames.render_next(slice(0, 1))  # none of its own posted: it takes env 2's
     assert not frames.render_next(slice(0, 1))  # rendered once
     np.testing.assert_array_equal(pixels[2], observation["pixels"])
@@ -251,10 +251,37 @@ def test_shared_frames_render_each_posted_frame_once_as_the_env_does():
 
     crowd = np.repeat(env.view.poses, 3, axis=0)[: MAX_CARS + 1]  # more cars than a job holds
     crowd_dims = np.repeat(env.view.dims, 3, axis=0)[: MAX_CARS + 1]
-    frames.post(0, env.scenario.track, crowd, crowd_dims)  # rendered where it was posted
+    frames.post(0, env.scenario.track, crowd, crowd_dims, new_episode=True)  # rendered where it was posted
     assert frames.all_done() and frames.finish(slice(0, 1), [])
     camera = CameraRenderer(load_track(env.scenario.track), height=size[0], width=size[1])
     np.testing.assert_array_equal(pixels[0], camera.render(crowd, crowd_dims, 0))
+
+
+def test_an_envs_cameras_forget_their_hints_at_each_new_episode():
+    """Within an episode each env's camera follows the cars from its last frame, as the env's own
+    does; a new episode starts afresh (dirt-2 crosses itself: see test_render_camera)."""
+    if "dirt/dirt-2" not in available_tracks():
+        pytest.skip("TORCS track data (torcs-data) is not installed")
+    size = ENV_KWARGS["image_size"]
+    track = load_track("dirt/dirt-2")
+    dims = np.array([[4.7, 1.9, 1.1]])
+    frames = SharedFrames(1, size, multiprocessing.get_context("spawn"))
+    pixels = np.zeros((1, *size, 3), dtype=np.uint8)
+    frames.attach(pixels)
+
+    def frame(s: float, new_episode: bool) -> np.ndarray:
+        x, y, heading = track.to_world(s, 0.0)
+        frames.expect([0])
+        frames.post(0, "dirt/dirt-2", np.array([[x, y, 0.0, heading]]), dims, new_episode)
+        assert frames.finish(slice(0, 1), [])
+        return pixels[0].copy()
+
+    x, y, heading = track.to_world(711.0, 0.0)
+    fresh = CameraRenderer(track, height=size[0], width=size[1]).render(np.array([[x, y, 0.0, heading]]), dims)
+    frame(0.0, new_episode=True)
+    assert not np.array_equal(frame(711.0, new_episode=False), fresh)  # a jump within an episode: hints kept
+    frame(0.0, new_episode=True)
+    np.testing.assert_array_equal(frame(711.0, new_episode=True), fresh)
 
 
 def test_waiting_for_frames_stops_when_a_worker_has_something_to_say():

@@ -254,3 +254,19 @@ def test_hilly_track_keeps_the_horizon_and_road_in_view():
         image = render(camera, pose(track, i * track.ds, -3.0))
         assert road_mask(image, track)[-10:, 80:120].mean() > 0.9
         assert (image[0].astype(int)[:, 2] > image[0].astype(int)[:, 0]).all()
+
+
+def test_forget_cars_drops_a_hint_that_would_place_the_car_on_another_leg():
+    """dirt-2 crosses itself: 711 m from the start the track passes within 40 m of its first metres.
+    A hint from the start would place a car there on the first leg; a new race must not inherit it."""
+    if "dirt/dirt-2" not in available_tracks():
+        pytest.skip("TORCS track data (torcs-data) is not installed")
+    track = load_track("dirt/dirt-2")
+    start, crossing = pose(track, 0.0), pose(track, 711.0)
+    fresh = render(CameraRenderer(track, height=24, width=40), crossing)
+    camera = CameraRenderer(track, height=24, width=40)
+    render(camera, start)
+    assert not np.array_equal(render(camera, crossing), fresh)  # the old hint misleads it
+    render(camera, start)
+    camera.forget_cars()
+    np.testing.assert_array_equal(render(camera, crossing), fresh)

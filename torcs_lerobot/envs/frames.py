@@ -43,6 +43,7 @@ class SharedFrames:
             "poses": context.RawArray("d", num_envs * MAX_CARS * 4),
             "dims": context.RawArray("d", num_envs * MAX_CARS * 3),
             "cars": context.RawArray("i", num_envs),
+            "episodes": context.RawArray("q", num_envs),  # each env's episode count, for its cameras' hints
             "tracks": context.RawArray("c", num_envs * TRACK_NAME_BYTES),
             "states": context.RawArray("b", num_envs),  # zeros: DONE
         }
@@ -62,10 +63,12 @@ class SharedFrames:
         self._poses = np.frombuffer(self._raw["poses"], dtype=np.float64).reshape(n, MAX_CARS, 4)
         self._dims = np.frombuffer(self._raw["dims"], dtype=np.float64).reshape(n, MAX_CARS, 3)
         self._cars = np.frombuffer(self._raw["cars"], dtype=np.int32)
+        self._episodes = np.frombuffer(self._raw["episodes"], dtype=np.int64)
         self._tracks = np.frombuffer(self._raw["tracks"], dtype=f"S{TRACK_NAME_BYTES}")
         self._states = np.frombuffer(self._raw["states"], dtype=np.int8)
         self._state_bytes = memoryview(self._raw["states"]).cast("B")
-        self._cameras: dict[int, tuple[bytes, CameraRenderer]] = {}  # env -> (its track, its camera here)
+        # env -> (its track, the episode its camera's hints belong to, its camera in this process)
+        self._cameras: dict[int, tuple[bytes, int, CameraRenderer]] = {}
         self._pixels: np.ndarray | None = None
 
     def attach(self, pixels: np.ndarray) -> None:
@@ -81,10 +84,12 @@ class SharedFrames:
             for i in envs:
                 self._states[i] = PENDING
 
-    def post(self, i: int, track: str, poses: np.ndarray, dims: np.ndarray) -> None:
-        """Env `i` stepped: its frame shows `poses` / `dims` (one row per car, the ego first) on `track`."""
+    def post(self, i: int, track: str, poses: np.ndarray, dims: np.ndarray, new_episode: bool) -> None:
+        """Env `i` stepped (or, `new_episode`, reset): its frame shows `poses` / `dims` (one row per
+        car, the ego first) on `track`."""
         name = str(track).encode()
         cars = poses.shape[0]
+        self._episodes[i] += new_episode  # read by the renderer once it takes the job, after the lock
         if cars > MAX_CARS or len(name) > TRACK_NAME_BYTES:  # does not fit a job: render it here
             self._states[i] = TAKEN
             self._render(i, name, poses, dims)
@@ -137,12 +142,15 @@ class SharedFrames:
 
     def _render(self, i: int, track: bytes, poses: np.ndarray, dims: np.ndarray) -> None:
         """Env `i`'s frame, by this process's camera for env `i`: one per env, as each env has its own,
-        so that the cars' track positions are looked up from hints of that env's earlier frames."""
-        name, camera = self._cameras.get(i, (None, None))
+        so that the cars' track positions are looked up from hints of that env's earlier frames in
+        this episode (`CameraRenderer.forget_cars` at each new one)."""
+        name, episode, camera = self._cameras.get(i, (None, -1, None))
         if name != track:
             height, width = self.image_size
             camera = CameraRenderer(load_track(track.decode()), height=height, width=width)
-            self._cameras[i] = track, camera
+        if episode != self._episodes[i]:
+            camera.forget_cars()
+        self._cameras[i] = track, int(self._episodes[i]), camera
         self._pixels[i] = camera.render(poses, dims, 0)
         with self._lock:
             self._states[i] = DONE

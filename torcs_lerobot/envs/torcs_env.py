@@ -138,8 +138,8 @@ class TorcsEnv(gym.Env):
         self.scenario = options.get("scenario") or make_scenario(self.asked, seed)
         if self.camera == "ours" and (self.observe_image or self.render_mode == "rgb_array"):
             # Build the camera before the race starts: an SCR server does not wait for a client
-            # that is busy loading renderer kernels.
-            self._camera_for(load_track(self.scenario.track))
+            # that is busy loading renderer kernels. The cars start somewhere new: no old hints.
+            self._camera_for(load_track(self.scenario.track)).forget_cars()
         self.view = self.backend.reset(self.scenario, seed)
         self._previous_actions = (0.0,) * 6
         self._slow_since = None

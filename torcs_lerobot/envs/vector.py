@@ -403,23 +403,24 @@ class EnvGroup:
             env.frame_elsewhere = frames is not None
         self.pending_reset = [False] * len(self.envs)  # next-step autoreset: this env ended at the previous step
 
-    def _publish(self, k: int, observation: dict[str, np.ndarray]) -> None:
+    def _publish(self, k: int, observation: dict[str, np.ndarray], new_episode: bool) -> None:
         for key, value in observation.items():
             self.views[key][self.first + k] = value
         if self.frames is not None:
             view = self.envs[k].view
-            self.frames.post(self.first + k, self.envs[k].scenario.track, view.poses, view.dims)
+            self.frames.post(self.first + k, self.envs[k].scenario.track, view.poses, view.dims, new_episode)
 
     def step(self, actions: list) -> tuple[list, list, list, list]:
         rewards, terminations, truncations, infos = [], [], [], []
         for k, (env, action) in enumerate(zip(self.envs, actions)):
-            if self.pending_reset[k]:
+            resets = self.pending_reset[k]
+            if resets:
                 observation, info = env.reset()
                 reward, terminated, truncated = 0.0, False, False
             else:
                 observation, reward, terminated, truncated, info = env.step(action)
             self.pending_reset[k] = terminated or truncated
-            self._publish(k, observation)
+            self._publish(k, observation, new_episode=resets)
             rewards.append(reward)
             terminations.append(terminated)
             truncations.append(truncated)
@@ -436,7 +437,7 @@ class EnvGroup:
             seed, options = request
             observation, info = env.reset(seed=seed, options=options)
             self.pending_reset[k] = False
-            self._publish(k, observation)
+            self._publish(k, observation, new_episode=True)
             infos.append(info)
         return infos
 

@@ -467,6 +467,12 @@ class CameraRenderer:
         )
         return image
 
+    def forget_cars(self) -> None:
+        """Drop each car's track-position hint: call it when the cars jump (a new race). An old hint
+        within 50 m of a car's new position, on another leg of a track that passes that close, would
+        place the car on that leg (`TrackGeometry.locate` walks from the hint)."""
+        self._hints.clear()
+
     def _set_pattern_phases(self, direction: int) -> None:
         """Marks cover [phase + k * period, + length) of sample_s. Seen backwards (sample_s = -track
         distance) the same marks start at -(phase + length) mod period."""
