@@ -234,6 +234,21 @@ def test_a_masked_reset_renders_only_the_envs_it_resets():
         assert not np.array_equal(after["pixels"][i], before["pixels"][i])
 
 
+def test_render_gives_each_envs_frame():
+    envs = make_vector_env(2, num_workers=1, render_mode="rgb_array", **ENV_KWARGS)
+    assert envs.render() == (None, None)  # no race yet, as a single env
+    envs.reset(seed=SEED)
+    single = TorcsEnv(render_mode="rgb_array", **ENV_KWARGS)
+    single.reset(seed=SEED + 1)
+    for action in _actions(5, 2):
+        observation = envs.step(action)[0]
+        single.step(action[1])
+        frames = envs.render()
+        np.testing.assert_array_equal(frames[1], single.render())
+        np.testing.assert_array_equal(np.array(frames), observation["pixels"])
+    envs.close()
+
+
 def test_shared_frames_render_each_posted_frame_once_as_the_env_does():
     size = ENV_KWARGS["image_size"]
     env = TorcsEnv(task="traffic", image_size=size)

@@ -12,8 +12,9 @@ merging the workers' infos) overlaps the workers' rendering.
 A job's life: `PENDING` (the env has yet to step; set by the caller before it sends the command)
 -> `POSTED` -> `TAKEN` -> `DONE`. Jobs are posted, taken and done under one lock, so each is
 rendered exactly once and its frame is complete before anyone reads it.
-The frames are the ones the env renders itself (the same `CameraRenderer`, one per env in each
-process), written into the vector env's shared observations.
+The frames are the ones the env renders itself: the same `CameraRenderer` (one per track in each
+process), handed each env's cars' track-position hints from frame to frame through shared memory,
+and written into the vector env's shared observations.
 """
 
 from __future__ import annotations
@@ -43,12 +44,13 @@ class SharedFrames:
             "poses": context.RawArray("d", num_envs * MAX_CARS * 4),
             "dims": context.RawArray("d", num_envs * MAX_CARS * 3),
             "cars": context.RawArray("i", num_envs),
-            "episodes": context.RawArray("q", num_envs),  # each env's episode count, for its cameras' hints
+            "hints": context.RawArray("q", num_envs * MAX_CARS),  # each car's camera hint, from frame to frame
             "tracks": context.RawArray("c", num_envs * TRACK_NAME_BYTES),
             "states": context.RawArray("b", num_envs),  # zeros: DONE
         }
         self._lock = context.Lock()
         self._views()
+        self._hints[:] = -1  # none yet
 
     def __getstate__(self) -> dict[str, Any]:
         """What a worker process gets: the shared memory and the lock, no renderer or numpy view."""
@@ -63,12 +65,11 @@ class SharedFrames:
         self._poses = np.frombuffer(self._raw["poses"], dtype=np.float64).reshape(n, MAX_CARS, 4)
         self._dims = np.frombuffer(self._raw["dims"], dtype=np.float64).reshape(n, MAX_CARS, 3)
         self._cars = np.frombuffer(self._raw["cars"], dtype=np.int32)
-        self._episodes = np.frombuffer(self._raw["episodes"], dtype=np.int64)
+        self._hints = np.frombuffer(self._raw["hints"], dtype=np.int64).reshape(n, MAX_CARS)
         self._tracks = np.frombuffer(self._raw["tracks"], dtype=f"S{TRACK_NAME_BYTES}")
         self._states = np.frombuffer(self._raw["states"], dtype=np.int8)
         self._state_bytes = memoryview(self._raw["states"]).cast("B")
-        # env -> (its track, the episode its camera's hints belong to, its camera in this process)
-        self._cameras: dict[int, tuple[bytes, int, CameraRenderer]] = {}
+        self._cameras: dict[bytes, CameraRenderer] = {}  # track -> this process's camera on it
         self._pixels: np.ndarray | None = None
 
     def attach(self, pixels: np.ndarray) -> None:
@@ -89,7 +90,8 @@ class SharedFrames:
         car, the ego first) on `track`."""
         name = str(track).encode()
         cars = poses.shape[0]
-        self._episodes[i] += new_episode  # read by the renderer once it takes the job, after the lock
+        if new_episode:  # the cars start somewhere new: their old hints could mislead (CameraRenderer.forget_cars)
+            self._hints[i] = -1
         if cars > MAX_CARS or len(name) > TRACK_NAME_BYTES:  # does not fit a job: render it here
             self._states[i] = TAKEN
             self._render(i, name, poses, dims)
@@ -141,16 +143,16 @@ class SharedFrames:
         return not any(bytes(self._state_bytes))
 
     def _render(self, i: int, track: bytes, poses: np.ndarray, dims: np.ndarray) -> None:
-        """Env `i`'s frame, by this process's camera for env `i`: one per env, as each env has its own,
-        so that the cars' track positions are looked up from hints of that env's earlier frames in
-        this episode (`CameraRenderer.forget_cars` at each new one)."""
-        name, episode, camera = self._cameras.get(i, (None, -1, None))
-        if name != track:
+        """Env `i`'s frame, by this process's camera on its track, with env `i`'s hints: each car is
+        looked up on the track from where the env's last frame found it, whichever process drew
+        that frame, so the frame is the one the env's own camera draws."""
+        camera = self._cameras.get(track)
+        if camera is None:
             height, width = self.image_size
-            camera = CameraRenderer(load_track(track.decode()), height=height, width=width)
-        if episode != self._episodes[i]:
-            camera.forget_cars()
-        self._cameras[i] = track, int(self._episodes[i]), camera
+            camera = self._cameras[track] = CameraRenderer(load_track(track.decode()), height=height, width=width)
+        kept = min(poses.shape[0], MAX_CARS)  # an env with more cars keeps no hints for the rest
+        camera.hints = dict(enumerate(self._hints[i, :kept].tolist()))
         self._pixels[i] = camera.render(poses, dims, 0)
+        self._hints[i, :kept] = [camera.hints[car] for car in range(kept)]
         with self._lock:
             self._states[i] = DONE

@@ -131,6 +131,7 @@ class TorcsVectorEnv(VectorEnv):
         self._pipes: list[Connection] = []
         self._processes: list[multiprocessing.process.BaseProcess] = []
         self._group: EnvGroup | None = None
+        self._reset_once = False  # render(): the shared frames are there once every env was reset
         for index, envs in enumerate(self._slices):
             parent, child = context.Pipe()
             process = context.Process(
@@ -174,6 +175,7 @@ class TorcsVectorEnv(VectorEnv):
         own = self._run_own(lambda: self._group.reset(requests(self._own))) if self._group else None
         infos = self._merge_infos(self._gather(own))  # while the workers may still render frames
         self._finish_frames()
+        self._reset_once |= bool(mask.all())
         return self._read_observations(), infos
 
     def step(self, actions):
@@ -199,6 +201,10 @@ class TorcsVectorEnv(VectorEnv):
         return self._read_observations(), rewards, terminations, truncations, merged
 
     def render(self) -> tuple[np.ndarray | None, ...]:
+        """Each env's `render()`; with shared frames, the frames just rendered for the observations
+        (what each env's `render()` gives: its own camera has not followed its cars)."""
+        if self._frames is not None and self.render_mode == "rgb_array" and self._reset_once:
+            return tuple(frame.copy() for frame in self._observations["pixels"])
         return self.call("render")
 
     def call(self, name: str, *args: Any, **kwargs: Any) -> tuple[Any, ...]:

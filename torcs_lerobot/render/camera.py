@@ -432,7 +432,9 @@ class CameraRenderer:
         self._offsets = _sample_offsets(self._ds, eye_back + 8.0, view_distance, 2.0, 0.06)
         self._sections = np.empty((self._offsets.size, N_STATIONS, 3))
         self._camera = np.empty((4, 3))
-        self._hints: dict[int, int] = {}
+        # car -> the track sample it was found at in the last frame: the next `locate`'s hint
+        # (-1 or missing: none). A vector env hands each env's hints from frame to frame.
+        self.hints: dict[int, int] = {}
         self._background = np.empty((height, width, 3), dtype=np.uint8)
         self._background_horizon = math.nan
 
@@ -471,7 +473,7 @@ class CameraRenderer:
         """Drop each car's track-position hint: call it when the cars jump (a new race). An old hint
         within 50 m of a car's new position, on another leg of a track that passes that close, would
         place the car on that leg (`TrackGeometry.locate` walks from the hint)."""
-        self._hints.clear()
+        self.hints.clear()
 
     def _set_pattern_phases(self, direction: int) -> None:
         """Marks cover [phase + k * period, + length) of sample_s. Seen backwards (sample_s = -track
@@ -493,8 +495,8 @@ class CameraRenderer:
 
     def _locate(self, car: int, pose: np.ndarray) -> tuple[float, int, float]:
         """Track distance, sample index and road height under a car (hints make repeat calls cheap)."""
-        s, _, hint = self.track.locate(float(pose[0]), float(pose[1]), self._hints.get(car, -1))
-        self._hints[car] = hint
+        s, _, hint = self.track.locate(float(pose[0]), float(pose[1]), self.hints.get(car, -1))
+        self.hints[car] = hint
         position = s / self._ds
         index = int(position) % self._n
         frac = position - int(position)
