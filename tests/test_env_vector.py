@@ -272,9 +272,9 @@ def test_shared_frames_render_each_posted_frame_once_as_the_env_does():
     np.testing.assert_array_equal(pixels[0], camera.render(crowd, crowd_dims, 0))
 
 
-def test_an_envs_cameras_forget_their_hints_at_each_new_episode():
-    """Within an episode each env's camera follows the cars from its last frame, as the env's own
-    does; a new episode starts afresh (dirt-2 crosses itself: see test_render_camera)."""
+def test_an_envs_hints_carry_over_within_an_episode_and_not_into_the_next():
+    """Within an episode an env's frame finds its cars from where its last frame found them, as the
+    env's own camera does; a new episode starts afresh (dirt-2 crosses itself: see test_render_camera)."""
     if "dirt/dirt-2" not in available_tracks():
         pytest.skip("TORCS track data (torcs-data) is not installed")
     size = ENV_KWARGS["image_size"]

@@ -30,9 +30,9 @@ free (`share_frames`, the default; `envs.frames`): each env posts its frame as a
 has stepped, and a process that is ahead renders the other's jobs instead of waiting at the step's
 end, while the caller's unpickling and merging overlap the workers' rendering. Rendering is about
 half of a step, so this evens out most of what one share costs more than the other in a step (its
-envs' episodes ending, the host holding up one core). In `make bench` on 2 cores, 16 envs stepped
-1.65-1.70x one env's steps/s in three runs (median of 5 paired rounds), and 1.15-1.53x in the same
-runs with each env rendering its own frames (`share_frames=False`).
+envs' episodes ending, the host holding up one core). In nine `make bench` runs on 2 cores, 16 envs
+stepped 1.63-1.70x one env's steps/s (median of 5 paired rounds), and 1.14-1.58x in the same runs
+(seven of them) with each env rendering its own frames (`share_frames=False`).
 """
 
 from __future__ import annotations
