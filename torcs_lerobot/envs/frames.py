@@ -20,7 +20,6 @@ and written into the vector env's shared observations.
 from __future__ import annotations
 
 import multiprocessing.connection
-from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
@@ -79,11 +78,11 @@ class SharedFrames:
         self._pixels = pixels
 
     # -- jobs -------------------------------------------------------------------------------------
-    def expect(self, envs: Iterable[int]) -> None:
-        """The caller, before it sends a command: these envs will post a frame."""
+    def expect(self, envs: slice | np.ndarray | list[int]) -> None:
+        """The caller, before it sends a command: these envs (any numpy index: a slice, a mask, a
+        list of envs) will post a frame."""
         with self._lock:
-            for i in envs:
-                self._states[i] = PENDING
+            self._states[envs] = PENDING
 
     def post(self, i: int, track: str, poses: np.ndarray, dims: np.ndarray, new_episode: bool) -> None:
         """Env `i` stepped (or, `new_episode`, reset): its frame shows `poses` / `dims` (one row per

@@ -169,7 +169,7 @@ class TorcsVectorEnv(VectorEnv):
             return [(seeds[i], options) if mask[i] else None for i in range(envs.start, envs.stop)]
 
         if self._frames is not None:
-            self._frames.expect(np.flatnonzero(mask).tolist())
+            self._frames.expect(mask)
         for pipe, envs in zip(self._pipes, self._slices):
             pipe.send(("reset", requests(envs)))
         own = self._run_own(lambda: self._group.reset(requests(self._own))) if self._group else None
@@ -181,7 +181,7 @@ class TorcsVectorEnv(VectorEnv):
     def step(self, actions):
         actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
         if self._frames is not None:
-            self._frames.expect(range(self.num_envs))
+            self._frames.expect(slice(None))
         for pipe, envs in zip(self._pipes, self._slices):
             pipe.send(("step", actions[envs].tolist()))  # a list pickles 10x faster than an array
         own = self._run_own(lambda: self._group.step(actions[self._own].tolist())) if self._group else None
