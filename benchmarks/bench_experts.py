@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
-from torcs_lerobot.evaluation import judge_episode
-from torcs_lerobot.evaluation.traffic import TrafficTracker
+from torcs_lerobot.episodes import judge_episode
+from torcs_lerobot.episodes.traffic import TrafficTracker
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.tasks import EVAL_SEEDS, STATED_TASKS, make_scenario, task_spec

@@ -12,7 +12,7 @@ import torcs_lerobot  # noqa: F401
 from torcs_lerobot.driving import DrivingView, state_of
 from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.envs.torcs_env import TorcsEnv
-from torcs_lerobot.evaluation import behaviour_of, judge_episode
+from torcs_lerobot.episodes import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.sim import SCR_VECTOR_NAMES
 from torcs_lerobot.tasks import make_scenario, task_spec

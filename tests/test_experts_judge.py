@@ -2,7 +2,7 @@
 
 import pytest
 
-from torcs_lerobot.evaluation import behaviour_of, judge_episode
+from torcs_lerobot.episodes import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.control import pure_pursuit
 from torcs_lerobot.experts.rollout import drive_episode, frame_env

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from torcs_lerobot.evaluation import behaviour_of, judge_episode
+from torcs_lerobot.episodes import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.tasks import STATED_TASKS, SUBTASKS, make_scenario, task_label, task_spec

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from torcs_lerobot.evaluation import judge_episode
+from torcs_lerobot.episodes import judge_episode
 from torcs_lerobot.experts import drive_episode, frame_env, make_expert
 from torcs_lerobot.tasks import make_scenario, task_spec
 from torcs_lerobot.torcs import torcs_missing_reason

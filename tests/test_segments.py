@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from torcs_lerobot.evaluation.policy_eval import best_assignment_accuracy
+from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.bc_init import previous_demo_latents
 from torcs_lerobot.training.config import AdversarialLoopConfig, BCInitConfig, ExpertDatasetConfig, TorcsTrainConfig
 from torcs_lerobot.training.segments import best_segmentation, fit_templates, segment_codes

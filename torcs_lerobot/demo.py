@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
-from torcs_lerobot.evaluation import judge_episode
+from torcs_lerobot.episodes import judge_episode
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.render import CameraRenderer, plot_trajectories, write_mp4

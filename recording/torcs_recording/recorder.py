@@ -13,8 +13,14 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 
+from torcs_lerobot.driving import DrivingView, control_steps_per_frame
+from torcs_lerobot.episodes import behaviour_of, judge_episode
+from torcs_lerobot.experts import make_expert
+from torcs_lerobot.tasks import family_of, family_text, make_scenario, subtask_id, task_label
+from torcs_lerobot.tracks import load_track
 from torcs_recording.errors import RecordError
 from torcs_recording.schema import Frame
 
@@ -63,12 +69,6 @@ class EpisodeRecorder:
     timings: Timings = field(default_factory=Timings)
 
     def __post_init__(self) -> None:
-        import gymnasium as gym
-
-        import torcs_lerobot  # noqa: F401  (registers the env)
-        from torcs_lerobot.driving import control_steps_per_frame
-        from torcs_lerobot.experts import make_expert
-
         try:
             steps = control_steps_per_frame(self.fps)
         except ValueError as error:
@@ -91,20 +91,12 @@ class EpisodeRecorder:
         before the dataset is created, it reaches a remote backend before anything is written;
         `record` calls it again right before driving, since a real-time SCR server does not wait
         while the dataset is being set up."""
-        from torcs_lerobot.driving import DrivingView
-        from torcs_lerobot.tasks import make_scenario
-        from torcs_lerobot.tracks import load_track
-
         scenario = make_scenario(self.task, seed)  # given to the env, so the judge sees the very same one
         observation, info = self._timed("simulation", self.env.reset, seed=seed, options={"scenario": scenario})
         return observation, scenario, DrivingView.from_state(info["state"], load_track(scenario.track))
 
     def record(self, store, seed: int, on_frame: Callable[[], None] = lambda: None) -> EpisodeResult:
         """Record one episode into `store`; saved if the expert succeeded, else discarded."""
-        from torcs_lerobot.driving import DrivingView
-        from torcs_lerobot.evaluation import judge_episode
-        from torcs_lerobot.tasks import family_text
-
         observation, scenario, view = self.begin(seed)
         self.driver.reset(scenario, view)
         views, failure, text = [view], "", family_text(self.task)  # the family only: the side is the label's
@@ -133,9 +125,6 @@ class EpisodeRecorder:
 
     def episode_metadata(self, scenario, seed: int, views) -> dict:
         """What the sidecar keeps per episode (it survives LeRobot's dataset tools)."""
-        from torcs_lerobot.evaluation import behaviour_of
-        from torcs_lerobot.tasks import family_of, subtask_id, task_label
-
         metadata = {"task": self.task, "seed": seed, "track": scenario.track, "backend": self.backend,
                     "expert": self.expert, "camera": self.camera, "frames": self.frames, "scenario": scenario.name}
         if self.task == "mixed":

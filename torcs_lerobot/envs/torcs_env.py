@@ -27,7 +27,7 @@ import numpy as np
 
 from torcs_lerobot.driving import CAR1_TRB1_DIMS, CONTROL_HZ, SCR_FIELD_SLICES, DrivingView
 from torcs_lerobot.envs.backends import make_backend
-from torcs_lerobot.evaluation import judge_episode
+from torcs_lerobot.episodes import judge_episode
 from torcs_lerobot.render import CameraRenderer
 from torcs_lerobot.sim import SCR_VECTOR_NAMES, CarControl, Scenario
 from torcs_lerobot.tasks import family_of, family_text, make_scenario, task_spec

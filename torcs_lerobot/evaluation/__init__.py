@@ -1,11 +1,7 @@
-"""Evaluation: did an episode do what its task asked, and which behaviour did it show?
+"""Policy evaluation: drive a trained policy on held-out seeds for each latent code and score it.
 
-The judge reads only `DrivingView`s (rebuilt from `info["state"]` with `DrivingView.from_state` when
-the episode ran in a vector env), so the recorder, `torcs-eval` and the online loop judge the
-embedded simulator, SCR servers and real TORCS alike. `progress` and `traffic` are the shared
-bookkeeping: which sub-task is being driven, and where every car is along the track.
+The top floor of the package: it loads checkpoints through LeRobot, drives them in the env with the
+online loop's observation mapping (`training.rollout`, `training.factory`), drives the scripted
+experts for labelled pairs, and reads each episode's judgement from the env (`torcs_lerobot.episodes`
+decides what an episode means). `torcs-eval` (eval_cli) is its command line.
 """
-
-from torcs_lerobot.evaluation.judge import EpisodeOutcome, behaviour_of, judge_episode
-
-__all__ = ["EpisodeOutcome", "behaviour_of", "judge_episode"]

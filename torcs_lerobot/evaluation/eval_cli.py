@@ -8,17 +8,29 @@ checkpoint's run folder holds metrics.jsonl; prints a table.
 """
 
 import json
-import logging
-import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
 from lerobot.configs import parser
-from lerobot.utils.import_utils import register_third_party_plugins
 from tqdm import tqdm
 
+from torcs_lerobot.commands import run_command
+from torcs_lerobot.evaluation.plots import plot_code_trajectories, plot_training_curves
+from torcs_lerobot.evaluation.policy_eval import (
+    drive_policy,
+    expert_pairs,
+    load_policy,
+    make_eval_env,
+    posterior_codes,
+    summarise,
+)
+from torcs_lerobot.render import write_mp4
 from torcs_lerobot.tasks import EVAL_SEEDS, family_of, task_spec
+from torcs_lerobot.tracks import load_track
+from torcs_lerobot.training.assignment import best_assignment_accuracy
+from torcs_lerobot.training.factory import Batcher
 
 SIDES = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",)}
 
@@ -52,22 +64,6 @@ class TorcsEvalConfig:
 
 @parser.wrap()
 def evaluate(cfg: TorcsEvalConfig) -> dict:
-    import torch
-
-    from torcs_lerobot.evaluation.plots import plot_code_trajectories, plot_training_curves
-    from torcs_lerobot.evaluation.policy_eval import (
-        best_assignment_accuracy,
-        drive_policy,
-        expert_pairs,
-        load_policy,
-        make_eval_env,
-        posterior_codes,
-        summarise,
-    )  # fmt: skip
-    from torcs_lerobot.render import write_mp4
-    from torcs_lerobot.tracks import load_track
-    from torcs_lerobot.training.factory import Batcher
-
     seeds = cfg.validate()
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -157,13 +153,7 @@ def format_table(report: dict) -> str:
 
 
 def main() -> None:
-    # force: importing lerobot already gave the root logger a WARNING handler, which hid our INFO lines
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s", force=True)
-    register_third_party_plugins()
-    try:
-        evaluate()
-    except ValueError as error:  # bad input: one line naming it and the fix, no traceback
-        raise SystemExit(f"{Path(sys.argv[0]).name}: error: {error}") from None
+    run_command(evaluate)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from torcs_lerobot.render import plot_trajectories
+
 
 def _curve(rows: list[dict], keys: dict[str, str], ylabel: str, title: str, path: Path) -> Path | None:
     """One line per metric key (label -> key) against the iteration; None when no row has any key."""
@@ -48,6 +50,4 @@ def plot_training_curves(rows: list[dict], out_dir: str | Path, name: str = "") 
 
 def plot_code_trajectories(track, trajectories: dict[str, np.ndarray], path: str | Path, title: str) -> Path:
     """Top-down view of rollouts (one per code) beside the experts', cropped to the manoeuvre."""
-    from torcs_lerobot.render import plot_trajectories
-
     return plot_trajectories(track, trajectories, path, title=title, focus_margin=15.0)

@@ -9,37 +9,27 @@ accuracy on labelled expert pairs recorded on evaluation seeds (its Table 1). Se
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import torch
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+
+from torcs_lerobot.envs import ENV_ID
+from torcs_lerobot.experts import make_expert
+from torcs_lerobot.training.buffer import take
+from torcs_lerobot.training.rollout import policy_observations
 
 FAILURE_KINDS = ("collision", "off_track", "stalled", "backwards")
-
-
-def best_assignment_accuracy(codes: np.ndarray, truths: np.ndarray, k: int) -> float:
-    """Fraction of items whose code maps to their true label, under the best one-to-one map of codes
-    to labels (codes are unsupervised: which index means "left" is arbitrary). Items whose truth is
-    -1 (no behaviour shown) count as wrong."""
-    codes, truths = np.asarray(codes), np.asarray(truths)
-    if len(codes) == 0:
-        return float("nan")
-    best = 0.0
-    for mapping in itertools.permutations(range(k)):
-        mapped = np.asarray(mapping)[codes]
-        best = max(best, float(np.mean(mapped == truths)))
-    return best
 
 
 # -- loading and driving ----------------------------------------------------------------------------
 
 def load_policy(path: str | Path, device: str = "cpu", **overrides):
     """A saved policy and its processors through LeRobot's factory (any checkpoint's pretrained_model)."""
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-
     config = PreTrainedConfig.from_pretrained(path)
     config.device = device
     for key, value in overrides.items():
@@ -66,19 +56,12 @@ class EpisodeResult:
 
 
 def make_eval_env(task: str, max_frames: int, image_size: tuple[int, int], fps: int = 10, observe_image: bool = True):
-    import gymnasium as gym
-
-    import torcs_lerobot  # noqa: F401  (registers the env)
-    from torcs_lerobot.envs import ENV_ID
-
     return gym.make(ENV_ID, task=task, control_steps_per_step=50 // fps, image_size=tuple(image_size),
                     episode_steps=max_frames, observe_image=observe_image)  # fmt: skip
 
 
 def drive_policy(env, policy, batch_of, seed: int, code: int, video: list | None = None) -> EpisodeResult:
     """One deterministic episode (the policy mean) with latent code `code` (-1: the policy's own choice)."""
-    from torcs_lerobot.training.rollout import policy_observations
-
     observation, info = env.reset(seed=seed)
     policy.reset()
     k = getattr(policy.config, "latent_dim", 0)
@@ -121,9 +104,6 @@ def summarise(episodes: list[EpisodeResult]) -> dict:
 def expert_pairs(task: str, seeds, max_frames: int, image_size: tuple[int, int], fps: int = 10) -> dict:
     """Drive the scripted expert of `task` on `seeds` through the env: observations under policy keys,
     actions and the per-frame labels, each frame's episode index and the ego's world x, y."""
-    from torcs_lerobot.experts import make_expert
-    from torcs_lerobot.training.rollout import policy_observations
-
     env = make_eval_env(task, max_frames, image_size, fps)
     expert = make_expert("scripted", task)
     rows: dict[str, list] = {"observations": [], "actions": [], "labels": [], "episodes": [], "xy": []}
@@ -151,8 +131,6 @@ def expert_pairs(task: str, seeds, max_frames: int, image_size: tuple[int, int],
 @torch.no_grad()
 def posterior_codes(policy, batch_of, pairs: dict, causal: bool, chunk: int = 256) -> np.ndarray:
     """argmax Q(c | s, a) for every expert pair; the causal encoder runs frame by frame on c_{t-1}."""
-    from torcs_lerobot.training.buffer import take
-
     n = len(pairs["actions"])
     if not causal:
         codes = []

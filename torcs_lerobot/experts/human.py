@@ -20,8 +20,8 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import pygame  # noqa: E402
 
 from torcs_lerobot.driving import DrivingView  # noqa: E402
-from torcs_lerobot.evaluation.progress import SubtaskProgress, frame_label  # noqa: E402
-from torcs_lerobot.evaluation.traffic import KMH, TrafficTracker  # noqa: E402
+from torcs_lerobot.episodes.progress import SubtaskProgress, frame_label  # noqa: E402
+from torcs_lerobot.episodes.traffic import KMH, TrafficTracker  # noqa: E402
 from torcs_lerobot.experts.control import rate_limit  # noqa: E402
 from torcs_lerobot.render import CameraRenderer  # noqa: E402
 from torcs_lerobot.sim import CarControl, Scenario  # noqa: E402

@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 from torcs_lerobot.driving import DrivingView, control_steps_per_frame
+from torcs_lerobot.envs.torcs_env import TorcsEnv
 from torcs_lerobot.sim import CarControl, Scenario
 from torcs_lerobot.tasks import task_spec
 from torcs_lerobot.tracks import load_track
@@ -33,8 +34,6 @@ class Rollout:
 def frame_env(task: str, fps: int | None = None, backend: str = "embedded", **kwargs: Any) -> gym.Env:
     """The env stepping once per frame at `fps` (default: the task's, 10), without the camera unless
     asked (`observe_image=True`); kwargs go to `TorcsEnv`."""
-    from torcs_lerobot.envs.torcs_env import TorcsEnv
-
     kwargs = {"observe_image": False, "render_mode": None} | kwargs
     steps = control_steps_per_frame(fps or task_spec(task).fps)
     return TorcsEnv(task=task, backend=backend, control_steps_per_step=steps, **kwargs)

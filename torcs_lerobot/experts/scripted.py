@@ -17,8 +17,8 @@ import math
 import numpy as np
 
 from torcs_lerobot.driving import DrivingView
-from torcs_lerobot.evaluation.progress import PASSED_CAR, SubtaskProgress, frame_label, pass_clearance
-from torcs_lerobot.evaluation.traffic import Traffic, TrafficTracker
+from torcs_lerobot.episodes.progress import PASSED_CAR, SubtaskProgress, frame_label, pass_clearance
+from torcs_lerobot.episodes.traffic import Traffic, TrafficTracker
 from torcs_lerobot.experts.control import (
     G,
     LateralPath,

@@ -33,6 +33,8 @@ from torcs_lerobot.scr.codec import (
     read_action,
 )
 from torcs_lerobot.sim import CarControl, Scenario, ScrSensors, Simulator
+from torcs_lerobot.tasks import make_scenario
+from torcs_lerobot.tracks import load_track
 
 logger = logging.getLogger(__name__)
 
@@ -263,9 +265,6 @@ class ScrServer:
 def build_server(task: str, *, track: str | None, seed: int, host: str, port: int, timeout_us: int,
                  max_steps: int | None) -> ScrServer:
     """A server for one task's scenario (optionally on another track); ValueError on unknown names."""
-    from torcs_lerobot.tasks import make_scenario
-    from torcs_lerobot.tracks import load_track
-
     scenario = make_scenario(task, seed)
     if track is not None:
         scenario = dataclasses.replace(scenario, track=track)

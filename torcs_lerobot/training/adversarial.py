@@ -22,7 +22,7 @@ import torch
 from torch.distributions import kl_divergence
 from tqdm import tqdm
 
-from torcs_lerobot.evaluation.policy_eval import best_assignment_accuracy
+from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.bc_init import demo_posterior_loss, initialise_from_demonstrations, previous_demo_latents
 from torcs_lerobot.training.buffer import Path as RolloutPath
 from torcs_lerobot.training.buffer import PathBuffer, stack_paths, take

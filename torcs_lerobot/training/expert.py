@@ -13,8 +13,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from lerobot.datasets.compute_stats import aggregate_stats
+from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
 from torcs_lerobot.training.buffer import IMAGE_KEY
+from torcs_recording.store import read_episode_sidecar
 
 LABEL_KEY = "latent_label"
 OBSERVATION_KEYS = (IMAGE_KEY, "observation.state", "observation.sensors")
@@ -55,18 +58,12 @@ def parse_roots(root: str) -> list[Path]:
 def load_dataset_meta(root: str) -> tuple[object, dict]:
     """(metadata of the first dataset, stats over all of them): the features and normalisation a
     policy is built with, without decoding any video (DDPG learns from the env, not the frames)."""
-    from lerobot.datasets.compute_stats import aggregate_stats
-    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
-
     metas = [LeRobotDatasetMetadata(f"local/{path.name}", root=path) for path in parse_roots(root)]
     return metas[0], aggregate_stats([meta.stats for meta in metas])
 
 
 def load_expert_data(root: str, video_backend: str = "pyav") -> ExpertData:
     """Decode every frame of the datasets at `root` (comma-separated folders)."""
-    from lerobot.datasets.compute_stats import aggregate_stats
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
     columns: dict[str, list[np.ndarray]] = {key: [] for key in (*OBSERVATION_KEYS, "action", LABEL_KEY)}
     episodes, seeds, stats, meta, offset = [], [], [], None, 0
     for path in parse_roots(root):
@@ -93,6 +90,4 @@ def load_expert_data(root: str, video_backend: str = "pyav") -> ExpertData:
 
 def _recorded_seeds(root: Path) -> list[int]:
     """Seeds torcs-record wrote in its per-episode sidecar (none for datasets from elsewhere)."""
-    from torcs_recording.store import read_episode_sidecar
-
     return [int(record["seed"]) for record in read_episode_sidecar(root) if "seed" in record]

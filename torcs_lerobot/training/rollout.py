@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 
 from torcs_lerobot.envs import ENV_ID
+from torcs_lerobot.envs.vector import make_vector_env as make_torcs_vector_env
 from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS
 from torcs_lerobot.training.buffer import IMAGE_KEY, Path
 
@@ -25,8 +26,8 @@ Act = Callable[[dict[str, np.ndarray], np.ndarray | None, np.ndarray], tuple[np.
 
 
 def _make_env(env_kwargs: dict):
-    import torcs_lerobot  # noqa: F401  (registers the env id in spawned workers)
-
+    # A spawned worker unpickles this function by importing this module, which imports torcs_lerobot and so
+    # registers ENV_ID there too.
     # episode_steps, not gymnasium's max_episode_steps: the env judges the episode it truncates itself.
     return gym.make(ENV_ID, **env_kwargs)
 
@@ -45,8 +46,6 @@ def make_vector_env(
     env_kwargs = dict(task=task, backend=backend, control_steps_per_step=50 // fps, image_size=tuple(image_size),
                       episode_steps=max_frames, observe_image=observe_image)  # fmt: skip
     if vectorization == "torcs":
-        from torcs_lerobot.envs.vector import make_vector_env as make_torcs_vector_env
-
         return make_torcs_vector_env(num_envs, **env_kwargs)
     factory = partial(_make_env, env_kwargs)
     mode = gym.vector.AutoresetMode.DISABLED

@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from torcs_lerobot.evaluation.traffic import KMH, TrafficTracker, wrap_distance
+from torcs_lerobot.episodes.traffic import KMH, TrafficTracker, wrap_distance
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.tasks import make_scenario

@@ -11,7 +11,7 @@ dataset stores and the judge's verdict agree:
 
 from __future__ import annotations
 
-from torcs_lerobot.evaluation.traffic import Traffic
+from torcs_lerobot.episodes.traffic import Traffic
 from torcs_lerobot.tasks import subtask_id, task_label
 from torcs_lerobot.tracks import Corner, TrackGeometry, next_corner
 

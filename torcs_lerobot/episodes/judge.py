@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from torcs_lerobot.driving import DrivingView
-from torcs_lerobot.evaluation.progress import PASSED_CAR, SubtaskProgress
-from torcs_lerobot.evaluation.traffic import Traffic, TrafficTracker
+from torcs_lerobot.episodes.progress import PASSED_CAR, SubtaskProgress
+from torcs_lerobot.episodes.traffic import Traffic, TrafficTracker
 from torcs_lerobot.sim import Scenario
 from torcs_lerobot.tasks import corner_lane, family_of, task_subtasks
 from torcs_lerobot.tracks import next_corner
