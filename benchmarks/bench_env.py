@@ -57,8 +57,9 @@ def _loops(control_steps_per_step: int, camera: bool) -> tuple[Callable[[], floa
     (+ camera) and of the env. The bare loop drives the env's own simulator: two instances of the
     same simulator differ by up to 10 % in CPU time here (where their memory lies), which would
     swamp the env's overhead."""
-    env = gym.make(ENV_ID, task="lap", observe_image=camera, render_mode=None,
-                   control_steps_per_step=control_steps_per_step)
+    env = gym.make(
+        ENV_ID, task="lap", observe_image=camera, render_mode=None, control_steps_per_step=control_steps_per_step
+    )
     env.reset(seed=0, options={"scenario": SCENARIO})
     sim = env.unwrapped.backend.simulator
     renderer = CameraRenderer(sim.track, height=110, width=200) if camera else None
@@ -92,7 +93,7 @@ def _overhead() -> dict:
     best = {name: [float("inf"), float("inf")] for name in loops}
     for round_ in range(ROUNDS):
         for name, pair in loops.items():
-            for which in ((0, 1) if round_ % 2 == 0 else (1, 0)):  # each goes first in every other round
+            for which in (0, 1) if round_ % 2 == 0 else (1, 0):  # each goes first in every other round
                 best[name][which] = min(best[name][which], pair[which]())
     result = {}
     for name, (bare_s, env_s) in best.items():
@@ -133,9 +134,7 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]
         if terminated or truncated:
             single.reset()
 
-    loops: dict[str, tuple[object, Callable[[], tuple[float, float]]]] = {
-        "one_env": (single, stepping(single_step, 1))
-    }
+    loops: dict[str, tuple[object, Callable[[], tuple[float, float]]]] = {"one_env": (single, stepping(single_step, 1))}
     for num_envs in (2, 4, 8, 16):
         for name, options in (("caller_and_1_worker", {"num_workers": 1}),
                               ("2_workers", {"num_workers": 2, "step_in_caller": False})):  # fmt: skip
@@ -147,9 +146,12 @@ def _vector_loops() -> dict[str, tuple[object, Callable[[], tuple[float, float]]
     unshared.reset(seed=0)
     actions_16 = np.tile(ACTION, (16, 1))
     loops["without_shared_frames_16_envs_caller_and_1_worker"] = (
-        unshared, stepping(lambda: unshared.step(actions_16), 16))
-    async_envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"},
-                              **kwargs)
+        unshared,
+        stepping(lambda: unshared.step(actions_16), 16),
+    )
+    async_envs = gym.make_vec(
+        ENV_ID, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"}, **kwargs
+    )
     async_envs.reset(seed=0)
     loops["gymnasium_async_2_envs"] = (async_envs, stepping(lambda: async_envs.step(np.tile(ACTION, (2, 1))), 2))
     elsewhere = _OneEnvElsewhere(kwargs)
@@ -212,7 +214,7 @@ def _vector() -> dict:
         for round_ in range(VECTOR_ROUNDS):
             for name in per_round:  # each beside one env, measured right before or after it (in turn)
                 pair = {}
-                for which in (("one_env", name) if round_ % 2 == 0 else (name, "one_env")):
+                for which in ("one_env", name) if round_ % 2 == 0 else (name, "one_env"):
                     pair[which], cpu_per_step = loops[which][1]()
                     rates[which].append(pair[which])
                     cpu[which] = min(cpu[which], cpu_per_step)
@@ -225,8 +227,9 @@ def _vector() -> dict:
         "env_steps_per_s": {name: round(rate, 1) for name, rate in best.items()},
         "vs_one_env": {name: round(float(np.median(ratios)), 3) for name, ratios in per_round.items()},
         "vs_one_env_per_round": {name: [round(ratio, 3) for ratio in ratios] for name, ratios in per_round.items()},
-        "vs_one_env_of_best_rates": {name: round(rate / best["one_env"], 3) for name, rate in best.items()
-                                     if name != "one_env"},
+        "vs_one_env_of_best_rates": {
+            name: round(rate / best["one_env"], 3) for name, rate in best.items() if name != "one_env"
+        },
         "cpu_ms_per_env_step_all_processes": {name: round(1000 * seconds, 3) for name, seconds in cpu.items()},
         # What 2 idle cores would give: 2 processes busy at once, each env step costing its CPU time.
         "estimate_vs_one_env_on_2_idle_cores": {

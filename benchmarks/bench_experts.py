@@ -73,7 +73,9 @@ def run() -> dict:
     results["train_successes_per_setting"] = min(r["successes"] for r in results["train_seeds"].values())
     results["eval_success_rate"] = min(r["successes"] / r["episodes"] for r in results["eval_seeds"].values())
     results["targets"] = TARGETS
-    results["meets_targets"] = (results["train_successes_per_setting"] >= TARGETS["train_successes_per_setting"]
-                                and results["eval_success_rate"] >= TARGETS["eval_success_rate"])
+    results["meets_targets"] = (
+        results["train_successes_per_setting"] >= TARGETS["train_successes_per_setting"]
+        and results["eval_success_rate"] >= TARGETS["eval_success_rate"]
+    )
     results["how"] = "scripted expert driving the env (embedded backend), 10 fps (5 control steps a frame), task frames"
     return results

@@ -40,8 +40,15 @@ DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outs
 DEMO_EPISODES = {"traffic": 20, "mixed": 20}
 DEFAULT_DEMO_EPISODES = 40
 # What decides the recorded demonstrations: a cached set is recorded again when any of these changed.
-DEMO_SOURCES = ("torcs_lerobot/experts", "torcs_lerobot/sim", "torcs_lerobot/tracks", "torcs_lerobot/render",
-                "torcs_lerobot/tasks.py", "torcs_lerobot/driving.py", "recording/torcs_recording")
+DEMO_SOURCES = (
+    "torcs_lerobot/experts",
+    "torcs_lerobot/sim",
+    "torcs_lerobot/tracks",
+    "torcs_lerobot/render",
+    "torcs_lerobot/tasks.py",
+    "torcs_lerobot/driving.py",
+    "recording/torcs_recording",
+)
 POLICY_NETS = ("--policy.cnn_channels=[16,32,32,32]", "--policy.trunk_channels=32", "--policy.hidden_dims=[128,64]")
 SMALL_NETS = (*POLICY_NETS, "--policy.critic_channels=[16,32,32]", "--policy.log_std_init=-3.0")
 BC_STEPS, BC_LR = 2000, 1e-3  # the BC initialisation of the adversarial runs, and the BC baseline
@@ -61,9 +68,17 @@ DEMO_Q = ("--loop.posterior_rollout_weight=0",)
 BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
 # the official code's turn reward: 1.2 + 0.2 D + log Q; codes that mean the same lane in left- and
 # right-hand corners (the mirrored k-means start, bc_init.py)
-TURN = SMALL_NETS + LOOP + DEMO_Q + (
-    "--loop.reward.survival_bonus=1.2", "--loop.reward.critic_weight=0.2", "--loop.bc.kmeans=mirrored",
-    "--loop.bc.first_frames=3")
+TURN = (
+    SMALL_NETS
+    + LOOP
+    + DEMO_Q
+    + (
+        "--loop.reward.survival_bonus=1.2",
+        "--loop.reward.critic_weight=0.2",
+        "--loop.bc.kmeans=mirrored",
+        "--loop.bc.first_frames=3",
+    )
+)
 TRAFFIC = (*SMALL_NETS, *loop_args(paths=4), "--env.max_frames=500")  # 500-frame rollouts: 4 per iteration
 # run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
 RUNS = {
@@ -129,8 +144,12 @@ def demonstrations(family: str) -> list[Path]:
         root = WORK / "datasets" / task
         episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
         info, recorded_with = root / "meta" / "info.json", root.parent / f"{task}.fingerprint"
-        if (not info.exists() or json.loads(info.read_text())["total_episodes"] != episodes
-                or not recorded_with.exists() or recorded_with.read_text() != fingerprint):
+        if (
+            not info.exists()
+            or json.loads(info.read_text())["total_episodes"] != episodes
+            or not recorded_with.exists()
+            or recorded_with.read_text() != fingerprint
+        ):
             shutil.rmtree(root, ignore_errors=True)
             root.parent.mkdir(parents=True, exist_ok=True)
             _console("torcs-record", "--task", task, "--episodes", str(episodes),
@@ -180,8 +199,12 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     plots.mkdir(parents=True, exist_ok=True)
     for png in eval_dir.glob("*.png"):
         shutil.copy(png, plots / png.name)
-    keep = ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame",
-            "subtask_accuracy_one_code")
+    keep = (
+        "code_behaviour_accuracy",
+        "posterior_accuracy_expert_pairs",
+        "subtask_accuracy_per_frame",
+        "subtask_accuracy_one_code",
+    )
     return {
         "training_minutes": minutes, "iterations": last.get("iteration"),
         "episodes_trained": last.get("episodes"), "last_training_row": last,

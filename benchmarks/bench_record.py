@@ -88,8 +88,13 @@ def record(root: Path) -> dict:
     recorder = EpisodeRecorder("pass_left", FRAMES, 10, image_size=IMAGE_SIZE)
     recorder.env.reset(seed=0)  # compiles / loads numba kernels and the track once
     labels = task_spec("pass_left").labels
-    store = EpisodeStore.create(root, "bench/pass_left", 10, dataset_features(IMAGE_SIZE, labels),
-                                {"task": "pass_left", "label_names": list(labels)})
+    store = EpisodeStore.create(
+        root,
+        "bench/pass_left",
+        10,
+        dataset_features(IMAGE_SIZE, labels),
+        {"task": "pass_left", "label_names": list(labels)},
+    )
     setup_s = time.perf_counter() - start
     recorder.timings = Timings()  # count the recording only
     summary = record_episodes(recorder, store, EPISODES, 0, RecordingSummary(root))

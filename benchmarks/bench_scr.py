@@ -56,8 +56,18 @@ def _free_udp_port() -> int:
 def _embedded_server() -> Iterator[int]:
     """A fresh `torcs-scr-server` race in its own process; yields its port."""
     port = _free_udp_port()
-    command = [sys.executable, "-m", "torcs_lerobot.scr.server", "--port", str(port), "--task", TASK,
-               "--timeout-us", "1000000", "--once"]
+    command = [
+        sys.executable,
+        "-m",
+        "torcs_lerobot.scr.server",
+        "--port",
+        str(port),
+        "--task",
+        TASK,
+        "--timeout-us",
+        "1000000",
+        "--once",
+    ]
     server = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         yield port
@@ -108,8 +118,14 @@ def _client(port: int, steps: int) -> float:
 
 def _env(control_steps_per_step: int) -> Callable[[int, int], float]:
     def measure(port: int, steps: int) -> float:
-        env = TorcsEnv(task=TASK, backend="scr", observe_image=False, render_mode=None,
-                       control_steps_per_step=control_steps_per_step, backend_kwargs={"port": port, "timeout": 30.0})
+        env = TorcsEnv(
+            task=TASK,
+            backend="scr",
+            observe_image=False,
+            render_mode=None,
+            control_steps_per_step=control_steps_per_step,
+            backend_kwargs={"port": port, "timeout": 30.0},
+        )
         env.reset(seed=0)
         env_steps = steps // control_steps_per_step
         started = time.perf_counter()
@@ -183,8 +199,9 @@ def run() -> dict:
         "codec_encode_parse_per_s": round(codec, 1),
         "targets": {"ratio_vs_bare_udp": TARGET_RATIO, "codec_encode_parse_per_s": TARGET_CODEC_MESSAGES_PER_S},
     }
-    result["meets_targets"] = (embedded["meets_target"] and torcs.get("meets_target", True)
-                               and codec >= TARGET_CODEC_MESSAGES_PER_S)
+    result["meets_targets"] = (
+        embedded["meets_target"] and torcs.get("meets_target", True) and codec >= TARGET_CODEC_MESSAGES_PER_S
+    )
     result["load_average_1min_at_end"] = round(os.getloadavg()[0], 2)
     result["how"] = __doc__.split("\n\n", 1)[1].replace("\n", " ")
     return result

@@ -24,7 +24,7 @@ from torcs_lerobot.sim import CarControl, CarParams, CarSpawn, OpponentPlan, Sce
 from torcs_lerobot.sim.sanity import straight_line_run
 from torcs_lerobot.tracks import load_track
 
-TARGETS = {"steps_per_s_ego_only": 6667, "step_us_max": 150.0}   # env: >= 5,000 env steps/s incl. overhead
+TARGETS = {"steps_per_s_ego_only": 6667, "step_us_max": 150.0}  # env: >= 5,000 env steps/s incl. overhead
 TORCS_REFERENCE = Path(__file__).parent / "reference" / "torcs_car1_trb1.json"
 
 
@@ -41,12 +41,14 @@ def _steps_per_s(n_opponents: int, steps: int = 500, rounds: int = 8) -> float:
     """Best rate over rounds of `steps` steps from a reset: the ego stays on the 800 m straight,
     where the rangefinders reach furthest (the most expensive sensor case)."""
     sim = Simulator(load_track("tl-street"))
-    opponents = [OpponentPlan(spawn=CarSpawn(60.0 + 40.0 * i, 3.0 * (-1) ** i, 20.0), target_speed=25.0,
-                              lateral=3.0 * (-1) ** i) for i in range(n_opponents)]
+    opponents = [
+        OpponentPlan(spawn=CarSpawn(60.0 + 40.0 * i, 3.0 * (-1) ** i, 20.0), target_speed=25.0, lateral=3.0 * (-1) ** i)
+        for i in range(n_opponents)
+    ]
     scenario = Scenario(track="tl-street", ego=CarSpawn(10.0, 0.0, 20.0), opponents=opponents)
     control = CarControl(accel=0.2)
     sim.reset(scenario)
-    sim.step(control)                                    # compile / load the numba caches
+    sim.step(control)  # compile / load the numba caches
     best = 0.0
     for _ in range(rounds):
         sim.reset(scenario)
@@ -72,7 +74,7 @@ def simuv2_top_speed_kmh(params: CarParams | None = None, friction_rolling: floa
         downforce = (p["front_downforce"] + p["rear_downforce"]) * v * v
         return torque * ratio / radius - p["drag"] * v * v - friction_rolling * (mass * 9.81 + downforce)
 
-    low, high = 30.0, p["revs_limiter"] / ratio * radius - 1e-6     # net force > 0 at low, < 0 at high
+    low, high = 30.0, p["revs_limiter"] / ratio * radius - 1e-6  # net force > 0 at low, < 0 at high
     for _ in range(60):
         middle = 0.5 * (low + high)
         low, high = (middle, high) if net_force(middle) > 0.0 else (low, middle)
@@ -95,7 +97,7 @@ def run() -> dict:
         "targets": TARGETS,
         "load_average_1min_at_end": round(os.getloadavg()[0], 2),  # the machine may be shared
         "how": "tl-street straight, 500-step rounds from reset (best of 8), CarControl(accel=0.2); "
-               "physics: one car on flat asphalt mu 1.2, full throttle, automatic gearbox",
+        "physics: one car on flat asphalt mu 1.2, full throttle, automatic gearbox",
     }
 
 

@@ -38,7 +38,7 @@ from torcs_lerobot.torcs import TorcsInstance, race_for_scenario, race_track, to
 from torcs_lerobot.tracks import load_track
 
 TARGETS = {"steps_per_s_state_only": 5000, "fidelity_lap_time_and_top_speed_rel": 0.10}
-FIDELITY_TARGET = TARGETS["fidelity_lap_time_and_top_speed_rel"]   # embedded vs real TORCS
+FIDELITY_TARGET = TARGETS["fidelity_lap_time_and_top_speed_rel"]  # embedded vs real TORCS
 REFERENCE = Path(__file__).parent / "reference" / "torcs_car1_trb1.json"
 CONTROL_DT = 0.02
 STEER_LOCK = 0.3665  # rad, car1-trb1
@@ -73,8 +73,8 @@ def _raw_socket_steps_per_s(steps: int = 3000) -> float:
         instance.launch(race_for_scenario(scenario, race_track(scenario.track), track.length, track.width))
         sock.connect(("127.0.0.1", instance.port))
         sock.send(encode_init(list(SNAKEOIL_ANGLES)))
-        sock.recv(1 << 16)                                          # ***identified***
-        sock.recv(1 << 16)                                          # the first state
+        sock.recv(1 << 16)  # ***identified***
+        sock.recv(1 << 16)  # the first state
         action = encode_action(CarControl(accel=0.3, gear=1))
         started = time.perf_counter()
         for _ in range(steps):
@@ -113,7 +113,7 @@ def _reset_latency_ms(task: str, rounds: int = 5) -> float:
 
 
 # ---------------------------------------------------------------- fidelity drives
-UPSHIFT_RPM_FIELD = 0.95 * 9152 * math.pi / 30 * 10   # SCR rpm field at 95 % of car1-trb1's rev limiter
+UPSHIFT_RPM_FIELD = 0.95 * 9152 * math.pi / 30 * 10  # SCR rpm field at 95 % of car1-trb1's rev limiter
 
 
 def _keep_lane(view, accel: float = 1.0, gear: int | None = None) -> CarControl:
@@ -146,7 +146,7 @@ def _full_throttle(backend_name: str, track: str, seconds: float, shared_gearbox
         times.append(view.time)
         speeds.append(view.field("speedX"))
         spin = view.fields("wheelSpinVel")
-        if view.field("speedX") > 20.0:                        # driven rear wheels vs free-rolling front
+        if view.field("speedX") > 20.0:  # driven rear wheels vs free-rolling front
             slips.append(float(spin[2:].mean() / spin[:2].mean() - 1.0))
     backend.close()
     times, speeds = np.asarray(times), np.asarray(speeds)
@@ -220,8 +220,9 @@ def _fidelity() -> dict:
         result[name] = {
             "acceleration_tl_street_shared_gearbox": _full_throttle(name, "tl-street", 14.0),
             "acceleration_tl_street_upshift_only": _full_throttle(name, "tl-street", 14.0, shared_gearbox=False),
-            "top_speed_michigan_kmh": _full_throttle(name, "oval/michigan", 60.0,
-                                                     shared_gearbox=False)["top_speed_kmh"],
+            "top_speed_michigan_kmh": _full_throttle(name, "oval/michigan", 60.0, shared_gearbox=False)[
+                "top_speed_kmh"
+            ],
             "lap_time_s": {track: _lap_time(name, track) for track in ("road/g-track-1", "tl-corners")},
             "lateral_step_0.05_at_20_m_s": _lateral_step(name),
             "brake_distance_from_30_m_s_m": _brake_distance_m(name),
@@ -232,47 +233,62 @@ def _fidelity() -> dict:
 
 def _relative_differences(torcs: dict, embedded: dict) -> dict:
     """(embedded - torcs) / torcs of the headline numbers, and whether lap times and top speed meet the target."""
+
     def rel(a: float | None, b: float | None) -> float | None:
         return None if a is None or b is None else round((b - a) / a, 4)
 
     accel = "acceleration_tl_street_upshift_only"
-    diffs = {f"lap_time_{track}": rel(torcs["lap_time_s"][track], embedded["lap_time_s"][track])
-             for track in torcs["lap_time_s"]}
+    diffs = {
+        f"lap_time_{track}": rel(torcs["lap_time_s"][track], embedded["lap_time_s"][track])
+        for track in torcs["lap_time_s"]
+    }
     diffs["top_speed_michigan"] = rel(torcs["top_speed_michigan_kmh"], embedded["top_speed_michigan_kmh"])
     headline = dict(diffs)
     diffs["zero_to_100_upshift_only"] = rel(torcs[accel]["zero_to_100_s"], embedded[accel]["zero_to_100_s"])
-    diffs["zero_to_100_shared_gearbox"] = rel(torcs["acceleration_tl_street_shared_gearbox"]["zero_to_100_s"],
-                                              embedded["acceleration_tl_street_shared_gearbox"]["zero_to_100_s"])
+    diffs["zero_to_100_shared_gearbox"] = rel(
+        torcs["acceleration_tl_street_shared_gearbox"]["zero_to_100_s"],
+        embedded["acceleration_tl_street_shared_gearbox"]["zero_to_100_s"],
+    )
     diffs["speed_after_14_s_flat"] = rel(torcs[accel]["speed_kmh_each_s"][-1], embedded[accel]["speed_kmh_each_s"][-1])
     lateral = "lateral_step_0.05_at_20_m_s"
-    diffs["yaw_rate_after_1s"] = rel(torcs[lateral]["yaw_rate_after_1s_deg_s"],
-                                     embedded[lateral]["yaw_rate_after_1s_deg_s"])
+    diffs["yaw_rate_after_1s"] = rel(
+        torcs[lateral]["yaw_rate_after_1s_deg_s"], embedded[lateral]["yaw_rate_after_1s_deg_s"]
+    )
     diffs["brake_distance"] = rel(torcs["brake_distance_from_30_m_s_m"], embedded["brake_distance_from_30_m_s_m"])
     diffs["lap_times_and_top_speed_within_target"] = all(
-        value is not None and abs(value) <= FIDELITY_TARGET for value in headline.values())
+        value is not None and abs(value) <= FIDELITY_TARGET for value in headline.values()
+    )
     return diffs
 
 
 def _write_reference(fidelity: dict) -> None:
     torcs = fidelity["torcs"]
     REFERENCE.parent.mkdir(exist_ok=True)
-    REFERENCE.write_text(json.dumps({
-        "car": "car1-trb1",
-        "torcs": "stock TORCS 1.3.7 (Debian torcs 1.3.7+dfsg-5), simuv2, headless -r, our tl_scr robot",
-        "zero_to_100_s": torcs["acceleration_tl_street_upshift_only"]["zero_to_100_s"],
-        "zero_to_100_s_shared_automatic_gearbox": torcs["acceleration_tl_street_shared_gearbox"]["zero_to_100_s"],
-        "top_speed_kmh": torcs["top_speed_michigan_kmh"],
-        "speed_kmh_each_s_full_throttle": torcs["acceleration_tl_street_upshift_only"]["speed_kmh_each_s"],
-        "method": (
-            "benchmarks/bench_torcs.py: full throttle (accel 1) from rest at t=0 after TORCS's countdown, on the "
-            "800 m start straight of tl-street (asphalt, friction 1.2), lane-keeping steer; gearbox: up one gear "
-            "when the engine reaches 95 % of the rev limiter, never down (the value with "
-            "torcs_lerobot.sim.automatic_gear is given too). 0-100 km/h = "
-            "TORCS's race clock (not steps x 20 ms: TORCS's control period is 20 or 22 ms) at the first control "
-            "step with speedX >= 100 km/h. Top speed: the same driver for 60 s on "
-            "oval/michigan (2.3 km, banked; the fastest TORCS oval for this car), the maximum speedX."
-        ),
-    }, indent=2) + "\n")
+    REFERENCE.write_text(
+        json.dumps(
+            {
+                "car": "car1-trb1",
+                "torcs": "stock TORCS 1.3.7 (Debian torcs 1.3.7+dfsg-5), simuv2, headless -r, our tl_scr robot",
+                "zero_to_100_s": torcs["acceleration_tl_street_upshift_only"]["zero_to_100_s"],
+                "zero_to_100_s_shared_automatic_gearbox": torcs["acceleration_tl_street_shared_gearbox"][
+                    "zero_to_100_s"
+                ],
+                "top_speed_kmh": torcs["top_speed_michigan_kmh"],
+                "speed_kmh_each_s_full_throttle": torcs["acceleration_tl_street_upshift_only"]["speed_kmh_each_s"],
+                "method": (
+                    "benchmarks/bench_torcs.py: full throttle (accel 1) from rest at t=0 after TORCS's countdown, "
+                    "on the 800 m start straight of tl-street (asphalt, friction 1.2), lane-keeping steer; gearbox: up "
+                    "one gear when the engine reaches 95 % of the rev limiter, never down (the value with "
+                    "torcs_lerobot.sim.automatic_gear is given too). 0-100 km/h = "
+                    "TORCS's race clock (not steps x 20 ms: TORCS's control period is 20 or 22 ms) at the first "
+                    "control step with speedX >= 100 km/h. Top speed: the same driver for 60 s on "
+                    "oval/michigan (2.3 km, banked; the fastest TORCS oval for this car), the maximum speedX."
+                ),
+            },
+            indent=2,
+        )
+        + "\n"
+    )
 
 
 def run() -> dict:
@@ -291,8 +307,10 @@ def run() -> dict:
         "parallel_total_steps_per_s_by_instances_2_cores": parallel,
         "fidelity": fidelity,
         "targets": TARGETS,
-        "meets_targets": (state_only >= TARGETS["steps_per_s_state_only"]
-                          and fidelity["embedded_vs_torcs"]["lap_times_and_top_speed_within_target"]),
+        "meets_targets": (
+            state_only >= TARGETS["steps_per_s_state_only"]
+            and fidelity["embedded_vs_torcs"]["lap_times_and_top_speed_within_target"]
+        ),
     }
 
 

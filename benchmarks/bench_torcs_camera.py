@@ -24,13 +24,14 @@ from torcs_lerobot.experts import make_expert
 from torcs_lerobot.torcs import torcs_missing_reason
 
 TASK = "pass_left"
-REALTIME_TARGET = 2.0   # simulated s per wall s with TORCS's camera at 10 Hz (stock GUI mode: 1.0)
+REALTIME_TARGET = 2.0  # simulated s per wall s with TORCS's camera at 10 Hz (stock GUI mode: 1.0)
 TARGETS = {"camera_torcs_realtime_factor_10hz": REALTIME_TARGET}
 
 
 def _env(camera: str, steps_per_obs: int):
-    return gym.make("torcs_lerobot/Torcs-v0", task=TASK, backend="torcs", camera=camera,
-                    control_steps_per_step=steps_per_obs)
+    return gym.make(
+        "torcs_lerobot/Torcs-v0", task=TASK, backend="torcs", camera=camera, control_steps_per_step=steps_per_obs
+    )
 
 
 def _episodes(camera: str, steps_per_obs: int, episodes: int, frames: int) -> dict:
@@ -81,7 +82,8 @@ def run() -> dict:
         "reset_torcs_over_ours": round(torcs["reset_s_median"] / ours["reset_s_median"], 2),
         "observations_per_s_torcs_over_ours_10hz": round(torcs["observations_per_s"] / ours["observations_per_s"], 3),
         "observations_per_s_torcs_over_ours_50hz": round(
-            result["camera_torcs_50hz"]["observations_per_s"] / result["camera_ours_50hz"]["observations_per_s"], 3),
+            result["camera_torcs_50hz"]["observations_per_s"] / result["camera_ours_50hz"]["observations_per_s"], 3
+        ),
     }
     result["recording_10x60_frames_10hz_s"] = torcs["total_s"]
     result["targets"] = TARGETS

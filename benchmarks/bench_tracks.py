@@ -25,8 +25,9 @@ def _follow_path(xs, ys, arrays):
     hint = -1
     total = 0.0
     for k in range(xs.shape[0]):
-        dist, lateral, hint = kernels.locate(xs[k], ys[k], hint, s, x, y, z, heading, curvature,
-                                             left_x, left_y, right_x, right_y)
+        dist, lateral, hint = kernels.locate(
+            xs[k], ys[k], hint, s, x, y, z, heading, curvature, left_x, left_y, right_x, right_y
+        )
         total += lateral
     return total
 
@@ -88,5 +89,5 @@ def run() -> dict:
             "parse_all_torcs_tracks_s": TARGET_PARSE_ALL_TORCS_S,
         },
         "how": "tl-street; path 0.05 m steps weaving between lanes, hint = previous answer; "
-               "rays: 19 SCR angles from a lane centre; parse: every installed TORCS track, uncached",
+        "rays: 19 SCR angles from a lane centre; parse: every installed TORCS track, uncached",
     }

@@ -1,6 +1,6 @@
 """Load a recorded dataset with stock LeRobot and look at one frame and the episode metadata.
 
-    python examples/load_dataset.py outputs/datasets/pass_left
+python examples/load_dataset.py outputs/datasets/pass_left
 """
 
 import sys

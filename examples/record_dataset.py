@@ -1,6 +1,6 @@
 """Record 4 pass-left demonstrations with the scripted expert (same as `torcs-record`).
 
-    python examples/record_dataset.py outputs/datasets/pass_left
+python examples/record_dataset.py outputs/datasets/pass_left
 """
 
 import sys

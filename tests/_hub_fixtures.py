@@ -121,17 +121,28 @@ def subprocess_env(endpoint: str | None = None, **extra: str) -> dict[str, str]:
     return env
 
 
-def run_python(code: str, endpoint: str | None = None, timeout: float = 120,
-               **extra: str) -> subprocess.CompletedProcess:
+def run_python(
+    code: str, endpoint: str | None = None, timeout: float = 120, **extra: str
+) -> subprocess.CompletedProcess:
     """Run `code` in a fresh interpreter (HF_ENDPOINT is read when huggingface_hub is imported)."""
-    return subprocess.run([sys.executable, "-c", code], env=subprocess_env(endpoint, **extra),
-                          capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-c", code],
+        env=subprocess_env(endpoint, **extra),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def run_cli(module: str, *args: str, endpoint: str | None = None, timeout: float = 180) -> subprocess.CompletedProcess:
     """Run one of our console scripts as `python -m torcs_recording.<module>`."""
-    return subprocess.run([sys.executable, "-m", f"torcs_recording.{module}", *map(str, args)],
-                          env=subprocess_env(endpoint), capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", f"torcs_recording.{module}", *map(str, args)],
+        env=subprocess_env(endpoint),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
 
 
 def tree_bytes(root: Path, skip: tuple[str, ...] = (".cache",)) -> dict[str, bytes]:
@@ -149,13 +160,16 @@ def random_policy_folder(folder: Path) -> Path:
 
     folder.mkdir(parents=True)
     (folder / "config.json").write_text('{"type": "act", "chunk_size": 4}\n')
-    save_file({"weight": np.random.default_rng(0).standard_normal((4, 3)).astype(np.float32)},
-              str(folder / "model.safetensors"))
+    save_file(
+        {"weight": np.random.default_rng(0).standard_normal((4, 3)).astype(np.float32)},
+        str(folder / "model.safetensors"),
+    )
     return folder
 
 
-def write_tiny_dataset(root: Path, repo_id: str = "local/tiny", episodes: int = 2, frames: int = 6,
-                       task: str = "pass_left") -> Path:
+def write_tiny_dataset(
+    root: Path, repo_id: str = "local/tiny", episodes: int = 2, frames: int = 6, task: str = "pass_left"
+) -> Path:
     """A small dataset written by our real writer (`EpisodeStore`) from synthetic frames.
 
     The hub tests need a dataset, not driving: this keeps them independent of the simulator's speed.
@@ -164,16 +178,27 @@ def write_tiny_dataset(root: Path, repo_id: str = "local/tiny", episodes: int = 
     from torcs_recording.schema import Frame, dataset_features
     from torcs_recording.store import EpisodeStore, read_episode_sidecar
 
-    store = (EpisodeStore.open(root, repo_id) if (root / "meta" / "info.json").exists() else
-             EpisodeStore.create(root, repo_id, 10, dataset_features((32, 48)),
-                                 {"task": task, "label_names": ["pass right", "pass left"], "task_text": task}))
+    store = (
+        EpisodeStore.open(root, repo_id)
+        if (root / "meta" / "info.json").exists()
+        else EpisodeStore.create(
+            root,
+            repo_id,
+            10,
+            dataset_features((32, 48)),
+            {"task": task, "label_names": ["pass right", "pass left"], "task_text": task},
+        )
+    )
     rng = np.random.default_rng(len(read_episode_sidecar(root)))
     for _ in range(episodes):
         index = store.num_episodes
         for step in range(frames):
             image = np.full((32, 48, 3), 10 * step + 40 * index, dtype=np.uint8)
-            store.add_frame(Frame(image, rng.standard_normal(10), rng.standard_normal(79),
-                                  rng.uniform(0, 1, 3), 1, task).as_lerobot())
+            store.add_frame(
+                Frame(
+                    image, rng.standard_normal(10), rng.standard_normal(79), rng.uniform(0, 1, 3), 1, task
+                ).as_lerobot()
+            )
         store.save_episode({"task": task, "seed": index, "track": "tl-street", "label": 1})
     store.close()
     write_card(root, repo_id)

@@ -23,8 +23,10 @@ def test_gymnasium_check_env_passes():
     check_env(TorcsEnv(task="pass_left", image_size=(32, 48)), skip_render_check=False)
 
 
-@pytest.mark.parametrize("task,family", [("pass_left", "pass"), ("pass_right", "pass"), ("pass", "pass"),
-                                         ("turn_outside", "turn"), ("traffic", "traffic")])
+@pytest.mark.parametrize(
+    "task,family",
+    [("pass_left", "pass"), ("pass_right", "pass"), ("pass", "pass"), ("turn_outside", "turn"), ("traffic", "traffic")],
+)
 def test_task_attribute_and_info_name_the_family(task, family):
     env = TorcsEnv(task=task, observe_image=False)
     _, info = env.reset(seed=0)
@@ -59,9 +61,17 @@ def test_state_holds_plain_values_and_rebuilds_the_view():
 def test_async_vector_env_episodes_are_judged_from_info_alone():
     """Two scripted experts drive the same `pass` scenario, one on each side, through async workers."""
     frames = task_spec("pass").frames
-    envs = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="async", vector_kwargs={"context": "spawn"},
-                        task="pass", control_steps_per_step=5, observe_image=False, render_mode=None,
-                        episode_steps=frames)
+    envs = gym.make_vec(
+        ENV_ID,
+        num_envs=2,
+        vectorization_mode="async",
+        vector_kwargs={"context": "spawn"},
+        task="pass",
+        control_steps_per_step=5,
+        observe_image=False,
+        render_mode=None,
+        episode_steps=frames,
+    )
     assert envs.call("task") == ("pass", "pass")
     seed = 10_003
     scenario = make_scenario("pass", seed)

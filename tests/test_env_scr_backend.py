@@ -23,8 +23,9 @@ def scr_port():
 
 
 def test_env_drives_an_scr_server_and_sees_every_car(scr_port):
-    env = TorcsEnv(task="pass_left", backend="scr", image_size=(55, 100),
-                   backend_kwargs={"port": scr_port, "timeout": 30.0})
+    env = TorcsEnv(
+        task="pass_left", backend="scr", image_size=(55, 100), backend_kwargs={"port": scr_port, "timeout": 30.0}
+    )
     observation, _ = env.reset(seed=4)
     assert env.view.poses.shape[0] >= 2  # ego and the car to pass, from our `poses` field
     for _ in range(50):
@@ -49,8 +50,9 @@ def test_unreachable_server_names_host_and_port():
 
 def test_scr_backend_matches_embedded_sensors(scr_port):
     """The same scenario over SCR and in-process: the first observation agrees to SCR's 6 digits."""
-    remote = TorcsEnv(task="pass_left", backend="scr", observe_image=False,
-                      backend_kwargs={"port": scr_port, "timeout": 30.0})
+    remote = TorcsEnv(
+        task="pass_left", backend="scr", observe_image=False, backend_kwargs={"port": scr_port, "timeout": 30.0}
+    )
     local = TorcsEnv(task="pass_left", observe_image=False)
     far, _ = remote.reset(seed=4)
     near, _ = local.reset(seed=4)
@@ -82,8 +84,13 @@ def test_scr_backend_ends_on_the_same_collision_as_the_embedded_one(scr_port, co
     read meanwhile) the episode ends at the same env step, with a car collision, as in-process."""
     ends = {}
     for backend, kwargs in (("embedded", {}), ("scr", {"port": scr_port, "timeout": 30.0})):
-        env = TorcsEnv(task="pass_left", backend=backend, observe_image=False, control_steps_per_step=control_steps,
-                       backend_kwargs=kwargs)
+        env = TorcsEnv(
+            task="pass_left",
+            backend=backend,
+            observe_image=False,
+            control_steps_per_step=control_steps,
+            backend_kwargs=kwargs,
+        )
         env.reset(seed=4)
         for step in range(1, 400 // control_steps):
             _, _, terminated, _, info = env.step([0.0, 1.0, 0.0])

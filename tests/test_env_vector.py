@@ -161,8 +161,9 @@ def test_workers_alone_and_the_caller_alone_drive_the_same_trajectories():
         envs.reset(seed=SEED)
         steps = [envs.step(action)[0] for action in actions]
         runs.append({key: np.array([step[key] for step in steps]) for key in ("agent_pos", "pixels")})
-        assert len([c for c in multiprocessing.active_children() if c.name.startswith("TorcsVectorEnv")]) == (
-            options["num_workers"]
+        assert (
+            len([c for c in multiprocessing.active_children() if c.name.startswith("TorcsVectorEnv")])
+            == (options["num_workers"])
         )
         envs.close()
     for run in runs[1:]:
@@ -191,8 +192,9 @@ def test_a_script_without_main_guard_fails_with_the_fix_instead_of_hanging(tmp_p
     """Spawned workers run the script again and cannot start; the parent once blocked for ever."""
     script = tmp_path / "no_main_guard.py"
     script.write_text(NO_MAIN_GUARD)
-    ran = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120,
-                         env=subprocess_env())
+    ran = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, env=subprocess_env()
+    )
     assert ran.returncode != 0
     assert 'needs `if __name__ == "__main__":`' in ran.stderr, ran.stderr[-2000:]
 
@@ -203,8 +205,13 @@ def test_batched_merge_matches_gymnasium():
     rng = np.random.default_rng(3)
 
     def info(i: int) -> dict:
-        record = {"dist_raced": float(rng.uniform()), "behaviour": int(i), "task": "pass", "failures": ["x"] * i,
-                  "state": {"poses": rng.uniform(size=(2, 4)), "events": {"off_track": bool(i % 2)}}}
+        record = {
+            "dist_raced": float(rng.uniform()),
+            "behaviour": int(i),
+            "task": "pass",
+            "failures": ["x"] * i,
+            "state": {"poses": rng.uniform(size=(2, 4)), "events": {"off_track": bool(i % 2)}},
+        }
         if i % 3 == 0:
             record["extra"] = np.float32(i)
         return record

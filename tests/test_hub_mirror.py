@@ -105,8 +105,10 @@ def test_bad_inputs_give_one_line_errors(shared_mirror, tiny, tmp_path, capsys):
     cases = [
         (["push", str(tiny), "--repo-id", "not a repo", *to_mirror], "bad repo id"),
         (["push", str(tmp_path), "--repo-id", "local/x", *to_mirror], "not a LeRobot dataset"),
-        (["push", str(tmp_path), "--repo-id", "local/x", "--repo-type", "model", *to_mirror],
-         "missing config.json, model.safetensors"),
+        (
+            ["push", str(tmp_path), "--repo-id", "local/x", "--repo-type", "model", *to_mirror],
+            "missing config.json, model.safetensors",
+        ),
         (["pull", "local/tiny", str(tiny)], "is not empty"),
     ]
     for argv, expected in cases:
@@ -135,8 +137,28 @@ def test_record_with_push_lands_in_the_mirror(shared_mirror, tmp_path):
     from torcs_recording.cli import main
 
     root = tmp_path / "lap"
-    assert main(["--task", "lap", "--episodes", "1", "--frames", "20", "--image-size", "32x48", "--root", str(root),
-                 "--repo-id", "local/lap", "--push", "--mirror", str(shared_mirror.mirrors)]) == 0
+    assert (
+        main(
+            [
+                "--task",
+                "lap",
+                "--episodes",
+                "1",
+                "--frames",
+                "20",
+                "--image-size",
+                "32x48",
+                "--root",
+                str(root),
+                "--repo-id",
+                "local/lap",
+                "--push",
+                "--mirror",
+                str(shared_mirror.mirrors),
+            ]
+        )
+        == 0
+    )
     dest = tmp_path / "pulled"
     assert run_cli("hub", "pull", "local/lap", dest, endpoint=shared_mirror.endpoint).returncode == 0
     assert tree_bytes(dest) == tree_bytes(root)

@@ -73,8 +73,15 @@ def test_lerobot_eval_runs_infogail_with_a_fixed_code(pass_datasets, tmp_path): 
     folder = tmp_path / "infogail"
     for part in (policy, preprocessor, postprocessor):
         part.save_pretrained(folder)
-    run_console("lerobot-eval", f"--policy.path={folder}", "--policy.latent_code=1", *EVAL_ARGS,
-                "--eval.n_episodes=1", "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}")
+    run_console(
+        "lerobot-eval",
+        f"--policy.path={folder}",
+        "--policy.latent_code=1",
+        *EVAL_ARGS,
+        "--eval.n_episodes=1",
+        "--eval.batch_size=1",
+        f"--output_dir={tmp_path / 'eval'}",
+    )
     check_eval_output(tmp_path / "eval", 1)
 
 

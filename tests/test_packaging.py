@@ -8,6 +8,8 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SOURCES = ("pyproject.toml", "README.md", "torcs_lerobot", "recording", "datasets_cards")
 
@@ -33,8 +35,22 @@ def test_wheel_ships_tracks_and_card_templates_and_runs_from_them(tmp_path):
         else:
             source.mkdir(exist_ok=True)
             shutil.copy2(REPO_ROOT / name, source / name)
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--quiet", "--no-deps", "--no-build-isolation",
-                    "--wheel-dir", str(tmp_path), str(source)], check=True, timeout=300)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--wheel-dir",
+            str(tmp_path),
+            str(source),
+        ],
+        check=True,
+        timeout=300,
+    )
     (wheel,) = tmp_path.glob("torcs_lerobot-*.whl")
     with zipfile.ZipFile(wheel) as archive:
         names = set(archive.namelist())
@@ -45,12 +61,18 @@ def test_wheel_ships_tracks_and_card_templates_and_runs_from_them(tmp_path):
     scripts = (tmp_path / "site" / entry_points).read_text()
     assert all(name in scripts for name in ("torcs-record", "torcs-hub", "torcs-scr-server", "torcs-demo"))
     site = str(tmp_path / "site")
-    subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[1])\n" + USE_THE_WHEEL, site],
-                   check=True, timeout=120)
+    subprocess.run(
+        [sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[1])\n" + USE_THE_WHEEL, site],
+        check=True,
+        timeout=120,
+    )
 
 
-def test_the_tree_is_ruff_clean():
-    """pyproject's [tool.ruff] rules hold over the whole tree (ruff comes with the test extra)."""
-    result = subprocess.run([sys.executable, "-m", "ruff", "check", "--output-format", "concise", str(REPO_ROOT)],
-                            capture_output=True, text=True, timeout=120)
+@pytest.mark.parametrize("command", [["check", "--output-format", "concise"], ["format", "--check"]])
+def test_the_tree_is_ruff_clean(command):
+    """pyproject's [tool.ruff] rules hold over the whole tree, and it is laid out as `ruff format` lays it
+    (ruff comes with the test extra): run `ruff check --fix . && ruff format .` to fix either."""
+    result = subprocess.run(
+        [sys.executable, "-m", "ruff", *command, str(REPO_ROOT)], capture_output=True, text=True, timeout=120
+    )
     assert result.returncode == 0, result.stdout + result.stderr

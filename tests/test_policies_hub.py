@@ -22,12 +22,22 @@ def test_policy_push_pull_through_the_mirror(pass_datasets, shared_mirror, tmp_p
     policy.save_pretrained(folder)
     weights = (folder / "model.safetensors").read_bytes()
 
-    pushed = run_cli("hub", "push", folder, "--repo-id", "local/infogail_pass", "--repo-type", "model",
-                     "--mirror", shared_mirror.mirrors)
+    pushed = run_cli(
+        "hub",
+        "push",
+        folder,
+        "--repo-id",
+        "local/infogail_pass",
+        "--repo-type",
+        "model",
+        "--mirror",
+        shared_mirror.mirrors,
+    )
     assert pushed.returncode == 0, pushed.stderr
     dest = tmp_path / "pulled"
-    pulled = run_cli("hub", "pull", "local/infogail_pass", dest, "--repo-type", "model",
-                     endpoint=shared_mirror.endpoint)
+    pulled = run_cli(
+        "hub", "pull", "local/infogail_pass", dest, "--repo-type", "model", endpoint=shared_mirror.endpoint
+    )
     assert pulled.returncode == 0, pulled.stderr
     assert (dest / "model.safetensors").read_bytes() == weights
     loaded = type(policy).from_pretrained(dest)

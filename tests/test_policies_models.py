@@ -67,8 +67,9 @@ def test_only_declared_inputs_reach_the_model(policy_type, dataset, raw_batch):
     for key, default in TRANSITION_DEFAULTS.items():
         assert batch[key] == default
     texts = set(raw_batch["task"])
-    assert not any(isinstance(v, (str, list)) and (set(v) & texts if isinstance(v, list) else v in texts)
-                   for v in batch.values())
+    assert not any(
+        isinstance(v, (str, list)) and (set(v) & texts if isinstance(v, list) else v in texts) for v in batch.values()
+    )
     assert torch.equal(batch[ACTION_KEY], raw_batch[ACTION_KEY])  # actions stay in physical units
 
 
@@ -81,8 +82,11 @@ def test_gradients_reach_the_actor_and_the_loss_falls(policy_type, dataset, raw_
     loss, info = policy.forward(batch)
     loss.backward()
     params = list(policy.get_optim_params())
-    assert params and all(p.grad is not None and torch.isfinite(p.grad).all() for p in params if p.requires_grad
-                          and p is not getattr(policy, "log_std", None))
+    assert params and all(
+        p.grad is not None and torch.isfinite(p.grad).all()
+        for p in params
+        if p.requires_grad and p is not getattr(policy, "log_std", None)
+    )
     optimizer = torch.optim.Adam(params, lr=1e-3)
     first = loss.item()
     for _ in range(15):
@@ -97,12 +101,18 @@ def comparable_outputs(policy, batch) -> dict[str, torch.Tensor]:
     """Every output of the type's API on `batch` with a fixed code."""
     latent = torch.eye(2)[torch.arange(len(batch[ACTION_KEY])) % 2] if policy.name in LATENT else None
     if policy.name == "ddpg":
-        return {"actor": policy.actor(batch), "q": policy.q_value(batch, batch[ACTION_KEY]),
-                "target_q": policy.target_q_value(batch, batch[ACTION_KEY])}
+        return {
+            "actor": policy.actor(batch),
+            "q": policy.q_value(batch, batch[ACTION_KEY]),
+            "target_q": policy.target_q_value(batch, batch[ACTION_KEY]),
+        }
     out = {"action": policy.select_action(batch, latent)}
     if policy.name in ADVERSARIAL:
-        out |= {"log_prob": policy.log_prob(batch, latent, batch[ACTION_KEY]), "value": policy.value(batch, latent),
-                "critic": policy.critic_score(batch, batch[ACTION_KEY])}
+        out |= {
+            "log_prob": policy.log_prob(batch, latent, batch[ACTION_KEY]),
+            "value": policy.value(batch, latent),
+            "critic": policy.critic_score(batch, batch[ACTION_KEY]),
+        }
     if policy.name in LATENT:
         out["posterior"] = policy.posterior_logits(batch, batch[ACTION_KEY], latent)
     return out
@@ -126,8 +136,9 @@ def test_save_and_load_round_trip_bit_identically(policy_type, dataset, raw_batc
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
 
 
-@pytest.mark.parametrize(("policy_type", "overrides"),
-                         [(t, {}) for t in TYPES] + [("gail", {"stochastic_actions": True})])
+@pytest.mark.parametrize(
+    ("policy_type", "overrides"), [(t, {}) for t in TYPES] + [("gail", {"stochastic_actions": True})]
+)
 def test_select_action_shapes_and_bounds(policy_type, overrides, dataset, raw_batch):
     policy, preprocessor, postprocessor = build(policy_type, dataset, **overrides)
     batch = preprocessor(clone(raw_batch))
@@ -155,17 +166,25 @@ def test_adversarial_api(policy_type, dataset, raw_batch):
         assert latent.shape == (n, 2) and torch.equal(latent.sum(1), torch.ones(n))
     dist = policy.action_distribution(batch, latent)
     assert dist.sample().shape == (n, 3)
-    for value in (policy.log_prob(batch, latent, batch[ACTION_KEY]), policy.entropy(batch, latent),
-                  policy.value(batch, latent), policy.critic_score(batch, batch[ACTION_KEY])):
+    for value in (
+        policy.log_prob(batch, latent, batch[ACTION_KEY]),
+        policy.entropy(batch, latent),
+        policy.value(batch, latent),
+        policy.critic_score(batch, batch[ACTION_KEY]),
+    ):
         assert value.shape == (n,) and torch.isfinite(value).all()
     fake = {**batch, ACTION_KEY: dist.sample()}
     loss, info = policy.critic_loss(batch, fake)
     loss.backward()
     assert info["gradient_penalty"] > 0 and all(p.grad is not None for p in policy.critic_parameters())
-    groups = [policy.actor_parameters(), policy.value_parameters(), policy.critic_parameters(),
-              policy.posterior_parameters()]
+    groups = [
+        policy.actor_parameters(),
+        policy.value_parameters(),
+        policy.critic_parameters(),
+        policy.posterior_parameters(),
+    ]
     ids = [{id(p) for p in g} for g in groups]
-    assert all(not (a & b) for i, a in enumerate(ids) for b in ids[i + 1:])  # disjoint groups
+    assert all(not (a & b) for i, a in enumerate(ids) for b in ids[i + 1 :])  # disjoint groups
 
 
 def test_weight_clipping_and_critic_learns_to_separate(dataset, raw_batch):
@@ -203,8 +222,12 @@ def test_causal_vae_pretraining_falls_and_codes_are_chosen_online(dataset):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     policy, preprocessor, _ = build("causal_infogail", dataset)
-    sequences = LeRobotDataset(MERGED_REPO, root=dataset.root, video_backend="pyav",
-                               delta_timestamps={k: [0.0, 0.1, 0.2] for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)})
+    sequences = LeRobotDataset(
+        MERGED_REPO,
+        root=dataset.root,
+        video_backend="pyav",
+        delta_timestamps={k: [0.0, 0.1, 0.2] for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)},
+    )
     items = [sequences[i] for i in (5, 130)]  # one window of each side
     raw = {k: torch.stack([item[k] for item in items]) for k in (IMAGE_KEY, STATE_KEY, ACTION_KEY)}
     b, t = raw[ACTION_KEY].shape[:2]
@@ -356,7 +379,7 @@ def test_state_sensors_join_the_auxiliary_vector_normalised(dataset, raw_batch, 
     columns = [SCR_VECTOR_NAMES.index(name) for name in names]
     mean, std = (torch.as_tensor(stats[k], dtype=torch.float32)[columns] for k in ("mean", "std"))
     expected = (raw_batch[SENSORS_KEY][:, columns] - mean) / torch.clamp(std, min=0.1)
-    torch.testing.assert_close(batch[STATE_KEY][:, -len(names):], expected, rtol=1e-4, atol=1e-4)
+    torch.testing.assert_close(batch[STATE_KEY][:, -len(names) :], expected, rtol=1e-4, atol=1e-4)
     with torch.no_grad():
         assert policy.select_action(batch).shape == (16, 3)
 

@@ -16,9 +16,13 @@ ARGS = ("--task", "lap", "--frames", "20", "--image-size", "32x48")
 
 
 def _start(root, episodes: int) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "torcs_recording.cli", *ARGS, "--episodes", str(episodes),
-                             "--root", str(root)], env=subprocess_env(),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "torcs_recording.cli", *ARGS, "--episodes", str(episodes), "--root", str(root)],
+        env=subprocess_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _wait_for_episodes(root, count: int, process: subprocess.Popen, timeout: float = 120) -> None:
@@ -95,8 +99,13 @@ def test_resume_after_a_kill_before_publishing_records_the_next_seed(tmp_path, c
     root = tmp_path / "crash"
     assert main([*ARGS, "--episodes", "2", "--root", str(root)]) == 0
     args = [*ARGS, "--episodes", "3", "--root", str(root), "--resume"]
-    killed = subprocess.run([sys.executable, "-c", KILL_BEFORE_PUBLISHING.format(args=args)], env=subprocess_env(),
-                            capture_output=True, text=True, timeout=300)
+    killed = subprocess.run(
+        [sys.executable, "-c", KILL_BEFORE_PUBLISHING.format(args=args)],
+        env=subprocess_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert killed.returncode == 9, killed.stderr[-2000:]
     assert (root / ".staging" / "COMPLETE").exists()
     assert main([*ARGS, "--episodes", "4", "--root", str(root), "--resume"]) == 0
@@ -135,8 +144,13 @@ def test_ctrl_c_wherever_start_up_is_exits_130_having_written_nothing(tmp_path, 
     env = subprocess_env()
     env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env["PYTHONPATH"]])
     root = tmp_path / "startup"  # run with -m, as the other tests run torcs-record: the eval case needs it
-    process = subprocess.Popen([sys.executable, "-m", "stand_in", *ARGS, "--episodes", "1", "--root", str(root)],
-                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    process = subprocess.Popen(
+        [sys.executable, "-m", "stand_in", *ARGS, "--episodes", "1", "--root", str(root)],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     assert process.stdout.readline() == "loading\n"
     process.send_signal(signal.SIGINT)
     _, stderr = process.communicate(timeout=120)
@@ -151,8 +165,9 @@ def test_resume_prints_what_repair_did_and_keeps_the_readable_episodes(tmp_path,
     root = write_tiny_dataset(tmp_path / "damaged", episodes=3)
     data = root / "data" / "chunk-000" / "file-001.parquet"
     data.write_bytes(data.read_bytes()[:100])  # truncated: no parquet footer
-    assert main(["--task", "pass_left", "--episodes", "2", "--image-size", "32x48", "--root", str(root),
-                 "--resume"]) == 0  # the two readable episodes are all that was asked for
+    assert (
+        main(["--task", "pass_left", "--episodes", "2", "--image-size", "32x48", "--root", str(root), "--resume"]) == 0
+    )  # the two readable episodes are all that was asked for
     out = capsys.readouterr().out
     assert "repair: moved data/chunk-000/file-001.parquet to damaged/" in out and "truncated" in out
     assert (root / "damaged" / "data" / "chunk-000" / "file-001.parquet").exists()

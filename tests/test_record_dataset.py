@@ -44,8 +44,18 @@ def test_recording_keeps_the_requested_episodes_and_reports_the_discarded(record
         assert f"discarded seed {seed}:" in stdout
     assert f"dataset: {root}" in stdout
     for record in episodes:
-        assert record | {"task": "pass_left", "label": 1, "track": "tl-street", "backend": "embedded",
-                         "expert": "scripted", "frames": 40} == record
+        assert (
+            record
+            | {
+                "task": "pass_left",
+                "label": 1,
+                "track": "tl-street",
+                "backend": "embedded",
+                "expert": "scripted",
+                "frames": 40,
+            }
+            == record
+        )
 
 
 def test_dataset_loads_with_stock_lerobot_and_both_video_backends(recorded):
@@ -91,10 +101,18 @@ def test_latent_label_is_no_policy_input(recorded):
 def test_card_is_rendered_into_the_readme(recorded):
     root, _ = recorded
     card = (root / "README.md").read_text()
-    for text in ("A **pass** dataset", "evaluation only", "arXiv:1703.08840", "arXiv:1810.01266",
-                 '| `task` | string | | "pass the car ahead"', "Li, Yunzhu and Song, Jiaming and Ermon, Stefano",
-                 "48 x 64 RGB", "`observation.sensors`", 'LeRobotDataset("local/pass_left")',
-                 "task_categories:\n- robotics"):
+    for text in (
+        "A **pass** dataset",
+        "evaluation only",
+        "arXiv:1703.08840",
+        "arXiv:1810.01266",
+        '| `task` | string | | "pass the car ahead"',
+        "Li, Yunzhu and Song, Jiaming and Ermon, Stefano",
+        "48 x 64 RGB",
+        "`observation.sensors`",
+        'LeRobotDataset("local/pass_left")',
+        "task_categories:\n- robotics",
+    ):
         assert text in card, text
     # The label table ends before its note: markdown would read a note right under it as one more row.
     assert "| 0 | pass right |\n| 1 | pass left |\n\nAs a one-hot latent code" in card
@@ -105,11 +123,24 @@ def test_lerobot_dataset_viz_saves_a_recording_headless(recorded, tmp_path):
     from rerun.experimental import RrdReader
 
     root, _ = recorded
-    command = [str(Path(sys.executable).with_name("lerobot-dataset-viz")), "--repo-id", "local/pass_left",
-               "--root", str(root), "--episode-index", "1", "--save", "1", "--output-dir", str(tmp_path),
-               "--num-workers", "0"]
-    result = subprocess.run(command, env=subprocess_env(HF_HUB_OFFLINE="1"), capture_output=True, text=True,
-                            timeout=300)
+    command = [
+        str(Path(sys.executable).with_name("lerobot-dataset-viz")),
+        "--repo-id",
+        "local/pass_left",
+        "--root",
+        str(root),
+        "--episode-index",
+        "1",
+        "--save",
+        "1",
+        "--output-dir",
+        str(tmp_path),
+        "--num-workers",
+        "0",
+    ]
+    result = subprocess.run(
+        command, env=subprocess_env(HF_HUB_OFFLINE="1"), capture_output=True, text=True, timeout=300
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     recording = tmp_path / "local_pass_left_episode_1.rrd"
     assert {"/observation.image", "/action"} <= set(RrdReader(str(recording)).store().schema().entity_paths())
@@ -120,16 +151,32 @@ def test_stock_lerobot_train_runs_on_the_recording(recorded, tmp_path):
     output = tmp_path / "train"
     command = [
         str(Path(sys.executable).with_name("lerobot-train")),
-        "--dataset.repo_id=local/pass_left", f"--dataset.root={root}", "--dataset.video_backend=pyav",
-        "--policy.type=act", "--policy.device=cpu", "--policy.push_to_hub=false",
-        "--policy.pretrained_backbone_weights=null", "--policy.chunk_size=4", "--policy.n_action_steps=4",
-        "--policy.dim_model=32", "--policy.dim_feedforward=64", "--policy.n_encoder_layers=1",
-        "--policy.n_decoder_layers=1", "--policy.n_heads=2", "--policy.latent_dim=8",
-        f"--output_dir={output}", "--steps=2", "--batch_size=2", "--num_workers=0", "--env_eval_freq=0",
-        "--save_freq=2", "--wandb.enable=false",
+        "--dataset.repo_id=local/pass_left",
+        f"--dataset.root={root}",
+        "--dataset.video_backend=pyav",
+        "--policy.type=act",
+        "--policy.device=cpu",
+        "--policy.push_to_hub=false",
+        "--policy.pretrained_backbone_weights=null",
+        "--policy.chunk_size=4",
+        "--policy.n_action_steps=4",
+        "--policy.dim_model=32",
+        "--policy.dim_feedforward=64",
+        "--policy.n_encoder_layers=1",
+        "--policy.n_decoder_layers=1",
+        "--policy.n_heads=2",
+        "--policy.latent_dim=8",
+        f"--output_dir={output}",
+        "--steps=2",
+        "--batch_size=2",
+        "--num_workers=0",
+        "--env_eval_freq=0",
+        "--save_freq=2",
+        "--wandb.enable=false",
     ]
-    result = subprocess.run(command, env=subprocess_env(HF_HUB_OFFLINE="1"), capture_output=True, text=True,
-                            timeout=300)
+    result = subprocess.run(
+        command, env=subprocess_env(HF_HUB_OFFLINE="1"), capture_output=True, text=True, timeout=300
+    )
     assert result.returncode == 0, result.stderr[-3000:]
     config = json.loads((output / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
     assert set(config["input_features"]) == {"observation.image", "observation.state", "observation.sensors"}

@@ -51,15 +51,24 @@ def test_existing_root_without_resume_is_left_untouched(record, tmp_path):
 
 @pytest.mark.parametrize(
     ("option", "value", "recorded"),
-    [("--task", "turn_inside", "pass_left"), ("--backend", "scr", "embedded"), ("--expert", "keyboard", "scripted"),
-     ("--frames", "40", "60"), ("--fps", "5", "10"), ("--image-size", "64x96", "32x48")],
+    [
+        ("--task", "turn_inside", "pass_left"),
+        ("--backend", "scr", "embedded"),
+        ("--expert", "keyboard", "scripted"),
+        ("--frames", "40", "60"),
+        ("--fps", "5", "10"),
+        ("--image-size", "64x96", "32x48"),
+    ],
 )
 def test_resume_refuses_any_other_setting(record, tmp_path, option, value, recorded):
     from torcs_recording.store import read_recording_info, write_recording_info
 
     root = write_tiny_dataset(tmp_path / "ds")
-    write_recording_info(root, read_recording_info(root) | {"backend": "embedded", "expert": "scripted",
-                                                             "frames": 60, "fps": 10, "image_size": [32, 48]})
+    write_recording_info(
+        root,
+        read_recording_info(root)
+        | {"backend": "embedded", "expert": "scripted", "frames": 60, "fps": 10, "image_size": [32, 48]},
+    )
     before = tree_bytes(root)
     args = {"--task": "pass_left", option: value}
     line = record(*[item for pair in args.items() for item in pair], "--root", root, "--resume")

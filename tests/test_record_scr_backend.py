@@ -35,9 +35,26 @@ def test_record_over_scr_keeps_every_episode(tmp_path):
     root = tmp_path / "scr_pass_left"
     with scr_server("pass_left") as port:
         result = subprocess.run(
-            [sys.executable, "-m", "torcs_recording.cli", "--task", "pass_left", "--episodes", "2",
-             "--backend", "scr", "--port", str(port), "--root", str(root), "--image-size", "56x100"],
-            capture_output=True, text=True, timeout=300,
+            [
+                sys.executable,
+                "-m",
+                "torcs_recording.cli",
+                "--task",
+                "pass_left",
+                "--episodes",
+                "2",
+                "--backend",
+                "scr",
+                "--port",
+                str(port),
+                "--root",
+                str(root),
+                "--image-size",
+                "56x100",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=300,
         )
     assert result.returncode == 0, result.stderr[-2000:]
     dataset = LeRobotDataset("local/scr_pass_left", root=root, video_backend="pyav")

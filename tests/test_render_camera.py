@@ -11,8 +11,14 @@ from torcs_lerobot.tracks import TrackGeometry, available_tracks, load_track
 CAR = (4.7, 1.9, 1.1)
 
 
-def loop_track(radius: float, straight: float = 0.0, turn: int = 1, friction: float = 1.2,
-               side_friction: float = 0.4, ds: float = 0.5) -> TrackGeometry:
+def loop_track(
+    radius: float,
+    straight: float = 0.0,
+    turn: int = 1,
+    friction: float = 1.2,
+    side_friction: float = 0.4,
+    ds: float = 0.5,
+) -> TrackGeometry:
     """Closed stadium (two straights, two half circles) turning left (turn=1) or right (turn=-1);
     straight=0 gives a circle. 12 m wide with 5 m sides, the size of our tracks."""
     pieces = [(straight, 0.0), (math.pi * radius, turn / radius)] * 2
@@ -38,10 +44,22 @@ def loop_track(radius: float, straight: float = 0.0, turn: int = 1, friction: fl
         h0 += k * piece
         start += piece
     return TrackGeometry(
-        name="loop", category="test", length=length, width=12.0, ds=length / n, s=s, x=x + 500.0, y=y + 500.0,
-        z=np.zeros(n), heading=np.arctan2(np.sin(heading), np.cos(heading)), curvature=curvature,
-        left_side_width=np.full(n, 5.0), right_side_width=np.full(n, 5.0), surface_friction=friction,
-        left_side_friction=np.full(n, side_friction), right_side_friction=np.full(n, side_friction),
+        name="loop",
+        category="test",
+        length=length,
+        width=12.0,
+        ds=length / n,
+        s=s,
+        x=x + 500.0,
+        y=y + 500.0,
+        z=np.zeros(n),
+        heading=np.arctan2(np.sin(heading), np.cos(heading)),
+        curvature=curvature,
+        left_side_width=np.full(n, 5.0),
+        right_side_width=np.full(n, 5.0),
+        surface_friction=friction,
+        left_side_friction=np.full(n, side_friction),
+        right_side_friction=np.full(n, side_friction),
     )
 
 
@@ -104,8 +122,10 @@ def test_lane_markings_are_drawn(camera):
 
 
 def test_lateral_offset_shifts_the_road_sideways(camera):
-    centroids = [column_centroid(road_mask(render(camera, pose(STRAIGHT, 100.0, lateral)), STRAIGHT)[48:62])
-                 for lateral in (-4.0, -2.0, 0.0, 2.0, 4.0)]
+    centroids = [
+        column_centroid(road_mask(render(camera, pose(STRAIGHT, 100.0, lateral)), STRAIGHT)[48:62])
+        for lateral in (-4.0, -2.0, 0.0, 2.0, 4.0)
+    ]
     # moving left puts the road to the right of the camera
     assert all(a < b - 3 for a, b in zip(centroids, centroids[1:])), centroids
     assert abs(centroids[2] - 99.5) < 2.0, "centred car sees the road centred"
@@ -116,7 +136,7 @@ def test_left_and_right_curves_look_different():
         image = render(CameraRenderer(track), pose(track, 50.0))
         mask = road_mask(image, track)
         top = np.nonzero(mask.any(axis=1))[0].min()
-        return column_centroid(mask[top:top + 8])
+        return column_centroid(mask[top : top + 8])
 
     left, right = far_road_centroid(LEFT), far_road_centroid(RIGHT)
     assert left < 99.5 - 10 and right > 99.5 + 10, (left, right)
@@ -132,8 +152,10 @@ def test_opponent_ahead_left_is_left_of_centre_and_grows_when_closer(camera):
         assert column_centroid(car) < 99.5 - 3, f"car {gap} m ahead-left should appear left of centre"
         sizes.append(int(car.sum()))
     assert all(a < b for a, b in zip(sizes, sizes[1:])), sizes
-    right = changed(render(camera, pose(STRAIGHT, 100.0, 3.0), pose(STRAIGHT, 130.0, -3.0)),
-                    render(camera, pose(STRAIGHT, 100.0, 3.0)))
+    right = changed(
+        render(camera, pose(STRAIGHT, 100.0, 3.0), pose(STRAIGHT, 130.0, -3.0)),
+        render(camera, pose(STRAIGHT, 100.0, 3.0)),
+    )
     assert column_centroid(right) > 99.5 + 3, "a car ahead-right appears right of centre"
 
 
@@ -199,9 +221,11 @@ def test_a_spun_car_sees_the_track_behind_it(camera):
 
 def test_dashes_and_bands_run_on_across_the_start_line():
     camera = CameraRenderer(LEFT)  # a circle: every place looks the same but for the marks' phase
+
     def change(s):
         before, after = (render(camera, pose(LEFT, s + shift, -3.0)) for shift in (-0.25, 0.25))
         return int(changed(before, after).sum())
+
     across, elsewhere = change(LEFT.length), change(100.0)
     assert abs(across - elsewhere) <= 0.2 * elsewhere + 10, (across, elsewhere)
 
@@ -236,8 +260,10 @@ def test_bad_inputs_name_the_argument(camera):
 def test_shipped_tracks_render_the_road_ahead_all_lap(name):
     track = load_track(name)
     camera = CameraRenderer(track)
-    frames = [render(camera, pose(track, s, -3.0), pose(track, s + 20.0, 3.0)) for s in
-              np.arange(0.0, track.length, track.length / 12)]
+    frames = [
+        render(camera, pose(track, s, -3.0), pose(track, s + 20.0, 3.0))
+        for s in np.arange(0.0, track.length, track.length / 12)
+    ]
     for image in frames:
         assert road_mask(image, track)[-10:, 80:120].mean() > 0.9, "road right in front of the car"
         assert (image[0].astype(int)[:, 2] > image[0].astype(int)[:, 0]).all(), "sky on top"

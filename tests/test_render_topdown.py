@@ -84,7 +84,7 @@ def test_write_mp4_plays_back(tmp_path, size):
     assert decoded[0].shape[:2] == (size[0] + size[0] % 2, size[1] + size[1] % 2)
     assert abs(float(decoded[12].mean()) - 120.0) < 4.0
     half = size[1] // 2
-    left, right = decoded[5][:, : half - 4].mean(axis=(0, 1)), decoded[5][:, half + 4:].mean(axis=(0, 1))
+    left, right = decoded[5][:, : half - 4].mean(axis=(0, 1)), decoded[5][:, half + 4 :].mean(axis=(0, 1))
     assert left[0] > 200 and left[1] < 60 and right[0] < 80, "colours survive encoding (red left half)"
 
 

@@ -85,8 +85,13 @@ def test_parse_fields_first_occurrence_wins():
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 
 
-@given(st.dictionaries(st.from_regex(r"[A-Za-z][A-Za-z0-9_]{0,12}", fullmatch=True),
-                       st.lists(finite, min_size=0, max_size=40), max_size=12))
+@given(
+    st.dictionaries(
+        st.from_regex(r"[A-Za-z][A-Za-z0-9_]{0,12}", fullmatch=True),
+        st.lists(finite, min_size=0, max_size=40),
+        max_size=12,
+    )
+)
 def test_fields_round_trip_to_six_significant_digits(fields):
     message = encode_fields(fields)
     parsed = parse_fields(message)
@@ -123,8 +128,9 @@ def test_read_action_clamps_and_drops_non_finite():
     assert {"out_of_range", "non_finite"} <= reading.problems
 
 
-@pytest.mark.parametrize("datagram", [b"", b"\xff\xfe\x00garbage", b"(foo 1)(bar 2)", b"(accel nan)", b"(accel",
-                                      b"(accel one)"])
+@pytest.mark.parametrize(
+    "datagram", [b"", b"\xff\xfe\x00garbage", b"(foo 1)(bar 2)", b"(accel nan)", b"(accel", b"(accel one)"]
+)
 def test_read_action_without_usable_field_gives_none(datagram):
     reading = read_action(datagram)
     assert reading.control is None and "no_action_fields" in reading.problems
@@ -137,8 +143,16 @@ def test_init_round_trip_snakeoil_angles():
     assert parse_init(encode_init(SNAKEOIL_ANGLES, bot_id="SCR-VIS")) == [float(a) for a in SNAKEOIL_ANGLES]
 
 
-@pytest.mark.parametrize("datagram", [b"SCR", b"SCR(init 1 2 3)", b"SCRbot(init " + b"nan " * 19 + b")",
-                                      b"SCR(init " + b"500 " * 19 + b")", b"SCR(init " + b"x " * 19 + b")"])
+@pytest.mark.parametrize(
+    "datagram",
+    [
+        b"SCR",
+        b"SCR(init 1 2 3)",
+        b"SCRbot(init " + b"nan " * 19 + b")",
+        b"SCR(init " + b"500 " * 19 + b")",
+        b"SCR(init " + b"x " * 19 + b")",
+    ],
+)
 def test_init_fallback_angles_when_19_floats_do_not_parse(datagram):
     assert parse_init(datagram) == list(FALLBACK_ANGLES)
     assert FALLBACK_ANGLES[0] == -90.0 and FALLBACK_ANGLES[9] == 0.0 and FALLBACK_ANGLES[-1] == 90.0
@@ -166,9 +180,33 @@ def test_decode_image_flips_bottom_up_rows():
         decode_image([0] * 100)
 
 
-hostile_text = st.lists(st.one_of(st.sampled_from(["(", ")", " ", "\0", "accel", "gear", "init", "SCR", "nan", "-inf",
-                                                   "1e400", "1e-05", "-0", "0x1", "1_0", "\t", "é"]),
-                                  st.text(max_size=6)), max_size=30).map("".join)
+hostile_text = st.lists(
+    st.one_of(
+        st.sampled_from(
+            [
+                "(",
+                ")",
+                " ",
+                "\0",
+                "accel",
+                "gear",
+                "init",
+                "SCR",
+                "nan",
+                "-inf",
+                "1e400",
+                "1e-05",
+                "-0",
+                "0x1",
+                "1_0",
+                "\t",
+                "é",
+            ]
+        ),
+        st.text(max_size=6),
+    ),
+    max_size=30,
+).map("".join)
 
 
 @given(st.one_of(st.binary(max_size=400), hostile_text.map(lambda text: text.encode("utf-8", "surrogatepass"))))
@@ -194,10 +232,29 @@ TORCS_STATE = (
     b"(trackPos -0.333363)(wheelSpinVel 0 0 0 0)(z 0.345255)(focus -1 -1 -1 -1 -1)\0"
 )
 QUIRKY = [
-    b"(speedX  3.5)(angle 0)", b"(speedX 3.5 )(angle 0)", b" (speedX 3.5)", b"(speedX 3.5)\n", b"(speedX\t3.5)",
-    b"(a 1)(a 2)", b"(a x)(a 2)", b"(a 1)()(b 2)", b"(a 1)x(b 2)", b"((a 1))", b"(a 1))((b 2)", b"(1a 2)",
-    b"(a nan)(b -inf)(c 1e400)", b"(a 1_0)", b"(a 0x1)", b"(\xe9 1)", b"(a\xa02)", b"(a 1)(b", b"a 1)", b"",
-    b"(a)", b"(inf 1)", b"(a 1)\0(b 2)",
+    b"(speedX  3.5)(angle 0)",
+    b"(speedX 3.5 )(angle 0)",
+    b" (speedX 3.5)",
+    b"(speedX 3.5)\n",
+    b"(speedX\t3.5)",
+    b"(a 1)(a 2)",
+    b"(a x)(a 2)",
+    b"(a 1)()(b 2)",
+    b"(a 1)x(b 2)",
+    b"((a 1))",
+    b"(a 1))((b 2)",
+    b"(1a 2)",
+    b"(a nan)(b -inf)(c 1e400)",
+    b"(a 1_0)",
+    b"(a 0x1)",
+    b"(\xe9 1)",
+    b"(a\xa02)",
+    b"(a 1)(b",
+    b"a 1)",
+    b"",
+    b"(a)",
+    b"(inf 1)",
+    b"(a 1)\0(b 2)",
 ]
 
 
@@ -239,21 +296,37 @@ def test_fast_path_reads_our_server_state_like_the_general_parser():
 
 
 group_names = st.sampled_from(["accel", "steer", "track", "inf", "nan", "_x", "1a", "a-b", "", "é", "a b"])
-group_tokens = st.lists(st.one_of(st.sampled_from(["1", "-0", "1e-05", "nan", "-inf", "1e400", "1_0", "0x1", "x", "",
-                                                   " ", "\t", "\xa0", "(", ")"]),
-                                  finite.map(format_number)), max_size=6)
+group_tokens = st.lists(
+    st.one_of(
+        st.sampled_from(
+            ["1", "-0", "1e-05", "nan", "-inf", "1e400", "1_0", "0x1", "x", "", " ", "\t", "\xa0", "(", ")"]
+        ),
+        finite.map(format_number),
+    ),
+    max_size=6,
+)
 groups = st.tuples(group_names, group_tokens).map(lambda group: "(" + " ".join([group[0], *group[1]]) + ")")
 
 
-@given(st.one_of(st.lists(groups, max_size=8).map("".join), hostile_text,
-                 st.binary(max_size=200).map(lambda data: data.decode("latin-1"))))
+@given(
+    st.one_of(
+        st.lists(groups, max_size=8).map("".join),
+        hostile_text,
+        st.binary(max_size=200).map(lambda data: data.decode("latin-1")),
+    )
+)
 def test_fast_path_agrees_with_the_general_parser_on_any_text(text):
     _same_as_general_parser(text)
     _same_as_general_parser(text.encode("latin-1", "replace"))
 
 
-@given(st.dictionaries(st.sampled_from(["gear", "gearX", "rpm", "speed", "speedX", "track", "angle"]),
-                       st.lists(finite, min_size=1, max_size=4), min_size=1))
+@given(
+    st.dictionaries(
+        st.sampled_from(["gear", "gearX", "rpm", "speed", "speedX", "track", "angle"]),
+        st.lists(finite, min_size=1, max_size=4),
+        min_size=1,
+    )
+)
 def test_first_numbers_read_what_read_state_reads(fields):
     """What the client's gearbox reads before converting a state: names that prefix others included."""
     text = message_text(encode_fields(fields))

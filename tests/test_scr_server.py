@@ -20,16 +20,36 @@ from torcs_lerobot.scr.server import main
 from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl, CarSpawn, OpponentPlan, Scenario, Simulator
 from torcs_lerobot.tracks import load_track
 
-SCR_ORDER = ["angle", "curLapTime", "damage", "distFromStart", "distRaced", "fuel", "gear", "lastLapTime",
-             "opponents", "racePos", "rpm", "speedX", "speedY", "speedZ", "track", "trackPos", "wheelSpinVel",
-             "z", "focus"]
+SCR_ORDER = [
+    "angle",
+    "curLapTime",
+    "damage",
+    "distFromStart",
+    "distRaced",
+    "fuel",
+    "gear",
+    "lastLapTime",
+    "opponents",
+    "racePos",
+    "rpm",
+    "speedX",
+    "speedY",
+    "speedZ",
+    "track",
+    "trackPos",
+    "wheelSpinVel",
+    "z",
+    "focus",
+]
 FULL_THROTTLE = CarControl(accel=1.0, gear=1)
 CONTROL_MESSAGES = (b"***identified***\0", b"***restart***\0", b"***shutdown***\0")  # meta 1, end of race
 
 
 def scenario(opponents: int = 0, max_time: float = 120.0) -> Scenario:
-    ahead = [OpponentPlan(spawn=CarSpawn(s=60.0 + 20.0 * i, lateral=-3.0, speed=10.0), target_speed=10.0, lateral=-3.0)
-             for i in range(opponents)]
+    ahead = [
+        OpponentPlan(spawn=CarSpawn(s=60.0 + 20.0 * i, lateral=-3.0, speed=10.0), target_speed=10.0, lateral=-3.0)
+        for i in range(opponents)
+    ]
     return Scenario(track="tl-street", ego=CarSpawn(s=20.0, lateral=0.0, speed=0.0), opponents=ahead, max_time=max_time)
 
 
@@ -244,8 +264,9 @@ server.shutdown()
 def test_client_loads_its_gearbox_before_identifying():
     """Its first call loads compiled code (about 0.5 s): after identifying, a server with a reply timeout
     (real TORCS) would drive on without the client's first answers. A fresh process: here it is loaded."""
-    loaded = subprocess.run([sys.executable, "-c", GEARBOX_AFTER_CONNECT], capture_output=True, text=True,
-                            timeout=120, env=subprocess_env())
+    loaded = subprocess.run(
+        [sys.executable, "-c", GEARBOX_AFTER_CONNECT], capture_output=True, text=True, timeout=120, env=subprocess_env()
+    )
     assert loaded.returncode == 0, loaded.stderr[-2000:]
     assert int(loaded.stdout.split()[-1]) >= 1
 
@@ -269,8 +290,12 @@ hostile_values = st.one_of(
     st.integers(min_value=-(10**30), max_value=10**30).map(str),
     st.text(max_size=8),
 )
-hostile_groups = st.builds(lambda name, values, close: f"({name} {' '.join(values)}{close}", action_names,
-                           st.lists(hostile_values, max_size=4), st.sampled_from([")", "", "))", "( "]))
+hostile_groups = st.builds(
+    lambda name, values, close: f"({name} {' '.join(values)}{close}",
+    action_names,
+    st.lists(hostile_values, max_size=4),
+    st.sampled_from([")", "", "))", "( "]),
+)
 hostile_datagram = st.one_of(
     st.binary(max_size=300),
     st.lists(hostile_groups, max_size=8).map(lambda groups: "".join(groups).encode("utf-8", "surrogatepass")),
@@ -295,8 +320,10 @@ def received_within(sock: socket.socket, seconds: float) -> list[bytes]:
 def flood_then_take_over(address: tuple[str, int], batch: list[bytes]) -> None:
     """A client floods the server with hostile datagrams between its real answers, a stranger floods
     it too; the server must keep sending well-formed messages, and a new client take over and drive."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as driver, \
-            socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger:
+    with (
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as driver,
+        socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as stranger,
+    ):
         driver.settimeout(5.0)
         driver.sendto(encode_init(SNAKEOIL_ANGLES), address)
         assert driver.recv(65536) == b"***identified***\0"

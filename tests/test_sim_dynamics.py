@@ -23,7 +23,7 @@ from torcs_lerobot.sim.dynamics import CAR_INPUT, CAR_STATE, car_substep
 from torcs_lerobot.sim.sanity import straight_line_run
 from torcs_lerobot.tracks import load_track
 
-TRACK = "tl-street"   # starts with an 800 m straight
+TRACK = "tl-street"  # starts with an 800 m straight
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +61,7 @@ def test_brakes_stop_the_car_and_it_stays_stopped(sim):
     drive(sim, CarControl(brake=1.0), 5.0)
     sensors = sim.sensors()
     assert abs(sensors.speedX) < 0.5
-    assert 12.0 < sensors.distRaced - start < 40.0   # 108 km/h to 0: 17.8 m in real TORCS (skidding tyres)
+    assert 12.0 < sensors.distRaced - start < 40.0  # 108 km/h to 0: 17.8 m in real TORCS (skidding tyres)
     drive(sim, CarControl(brake=1.0), 1.0)
     assert abs(sim.sensors().speedX) < 0.5
 
@@ -71,9 +71,9 @@ def test_steering_left_turns_left(sim):
     yaw0 = sim.car_poses()[0, 3]
     drive(sim, CarControl(steer=0.2, accel=0.3), 1.0)
     sensors = sim.sensors()
-    assert sim.car_poses()[0, 3] > yaw0 + 0.2         # yaw increased
-    assert sensors.trackPos > 0.1                      # moved to the left
-    assert sensors.angle < 0.0                         # the track now heads right of the car
+    assert sim.car_poses()[0, 3] > yaw0 + 0.2  # yaw increased
+    assert sensors.trackPos > 0.1  # moved to the left
+    assert sensors.angle < 0.0  # the track now heads right of the car
 
 
 def test_steering_is_rate_limited_to_360_deg_per_second(sim):
@@ -97,11 +97,11 @@ def test_manual_gears_reverse_and_neutral(sim):
     drive(sim, CarControl(accel=1.0, gear=0), 2.0)
     sensors = sim.sensors()
     assert sensors.gear == 0 and abs(sensors.speedX) < 0.5
-    assert sensors.rpm > 8000.0                        # free revving towards the limiter (rad/s * 10)
+    assert sensors.rpm > 8000.0  # free revving towards the limiter (rad/s * 10)
 
     straight_start(sim)
     drive(sim, CarControl(accel=1.0, gear=1, clutch=1.0), 2.0)
-    assert abs(sim.sensors().speedX) < 0.5             # clutch pressed: no drive
+    assert abs(sim.sensors().speedX) < 0.5  # clutch pressed: no drive
 
 
 def test_engine_idles_at_tickover_instead_of_stalling(sim):
@@ -123,7 +123,7 @@ def test_rear_wheels_spin_up_when_launching(sim):
     sim.step(CarControl(accel=1.0))
     drive(sim, CarControl(accel=1.0), 0.3)
     fr, fl, rr, rl = sim.sensors().wheelSpinVel
-    assert rr > fr and rl > fl                          # rear-wheel drive, order FR FL RR RL
+    assert rr > fr and rl > fl  # rear-wheel drive, order FR FL RR RL
     assert rr == pytest.approx(rl)
 
 
@@ -144,7 +144,7 @@ def test_automatic_gear_policy():
 def test_automatic_gearbox_shifts_up_one_gear_at_a_time_at_full_throttle(sim):
     straight_start(sim)
     gears = []
-    for _ in range(700):                                 # 14 s, through the wheelspin of the launch
+    for _ in range(700):  # 14 s, through the wheelspin of the launch
         sim.step(CarControl(accel=1.0, steer=-sim.sensors().trackPos * 0.1))
         gears.append(int(sim.sensors().gear))
     changes = np.diff(gears)
@@ -169,14 +169,14 @@ ALPINE = Path("/usr/share/games/torcs/tracks/road/alpine-1/alpine-1.xml")
 def test_a_car_in_neutral_rolls_down_a_slope(sim):
     track = load_track("road/alpine-1")
     grades = np.gradient(track.z, track.ds)
-    s = float(track.s[np.argmin(grades)])                # the steepest downhill stretch
+    s = float(track.s[np.argmin(grades)])  # the steepest downhill stretch
     sim.reset(Scenario(track="road/alpine-1", ego=CarSpawn(s=s, lateral=0.0, speed=0.0)))
     drive(sim, CarControl(gear=0), 2.0)
     speed = sim.sensors().speedX / 3.6
     assert speed == pytest.approx(9.81 * -grades.min() * 2.0, rel=0.2)
     assert sim.sensors().speedZ < 0.0
     sim.reset(Scenario(track=TRACK, ego=CarSpawn(s=20.0, lateral=0.0, speed=0.0)))
-    assert sim.track.length == pytest.approx(load_track(TRACK).length)   # switched back
+    assert sim.track.length == pytest.approx(load_track(TRACK).length)  # switched back
 
 
 MICHIGAN = Path("/usr/share/games/torcs/tracks/oval/michigan/michigan.xml")
@@ -185,21 +185,23 @@ MICHIGAN = Path("/usr/share/games/torcs/tracks/oval/michigan/michigan.xml")
 @pytest.mark.skipif(not MICHIGAN.is_file(), reason="torcs-data is not installed")
 def test_banking_tilts_gravity_and_holds_the_car_in_a_banked_turn(sim):
     track = load_track("oval/michigan")
-    s = float(track.s[np.argmin(track.banking)])         # most banked: right edge 7.7 deg higher
-    assert track.banking.min() < math.radians(-7.0) and track.curvature_at(s) > 0.0   # a left turn
+    s = float(track.s[np.argmin(track.banking)])  # most banked: right edge 7.7 deg higher
+    assert track.banking.min() < math.radians(-7.0) and track.curvature_at(s) > 0.0  # a left turn
     # Standing in neutral on the bank, the car slides towards the lower (inner, left) edge.
     sim.reset(Scenario(track="oval/michigan", ego=CarSpawn(s=s, lateral=0.0, speed=0.0)))
     drive(sim, CarControl(gear=0, brake=1.0), 1.0)
     assert sim.state.banking[0] == pytest.approx(track.banking.min(), abs=0.01)
     assert sim.sensors().trackPos > 0.0
+
     # At speed the bank's normal load raises the grip: the car holds a tighter line than on the flat.
     def lateral_after_turn(banked: bool) -> float:
         geometry = track if banked else dataclasses.replace(track, banking=np.zeros_like(track.banking))
         turning = Simulator(geometry)
-        turning._set_track(geometry, key="oval/michigan")   # keep this geometry for the scenario's track name
+        turning._set_track(geometry, key="oval/michigan")  # keep this geometry for the scenario's track name
         turning.reset(Scenario(track="oval/michigan", ego=CarSpawn(s=s, lateral=0.0, speed=55.0)))
         drive(turning, CarControl(steer=0.15, accel=0.4), 1.5)
         return turning.sensors().trackPos
+
     assert lateral_after_turn(banked=True) > lateral_after_turn(banked=False)
 
 
@@ -208,8 +210,9 @@ def test_bad_scenarios_and_angles_are_rejected(sim):
         sim.set_track_sensor_angles([0.0] * 18)
     with pytest.raises(ValueError, match="fuel"):
         sim.reset(Scenario(track=TRACK, ego=CarSpawn(20.0, 0.0, 0.0), fuel=200.0))
-    plan = OpponentPlan(spawn=CarSpawn(50.0, 0.0, 10.0), target_speed=10.0, lateral=0.0,
-                        changes=[LaneChange(lateral=2.0)])
+    plan = OpponentPlan(
+        spawn=CarSpawn(50.0, 0.0, 10.0), target_speed=10.0, lateral=0.0, changes=[LaneChange(lateral=2.0)]
+    )
     with pytest.raises(ValueError, match="at_s or at_time"):
         sim.reset(Scenario(track=TRACK, ego=CarSpawn(20.0, 0.0, 0.0), opponents=[plan]))
     with pytest.raises(ValueError, match="beyond the barriers"):
@@ -240,5 +243,5 @@ def max_lateral_acceleration(surface_friction: float, speed: float = 25.0) -> fl
 def test_tyres_have_a_grip_limit_that_scales_with_the_surface():
     asphalt = max_lateral_acceleration(1.2)
     grass = max_lateral_acceleration(0.4)
-    assert 14.0 < asphalt < 30.0          # about 2 g: tyre mu 1.6 x load factor x asphalt 1.2
+    assert 14.0 < asphalt < 30.0  # about 2 g: tyre mu 1.6 x load factor x asphalt 1.2
     assert grass == pytest.approx(asphalt / 3.0, rel=0.25)

@@ -34,15 +34,23 @@ def test_opponent_keeps_its_lane_and_speed(sim):
 
 def test_lane_changes_by_time_and_by_distance(sim):
     plans = [
-        OpponentPlan(spawn=CarSpawn(s=100.0, lateral=3.0, speed=25.0), target_speed=25.0, lateral=3.0,
-                     changes=[LaneChange(at_time=2.0, lateral=-3.0, speed=20.0)]),
-        OpponentPlan(spawn=CarSpawn(s=300.0, lateral=-3.0, speed=25.0), target_speed=25.0, lateral=-3.0,
-                     changes=[LaneChange(at_s=400.0, lateral=3.0)]),
+        OpponentPlan(
+            spawn=CarSpawn(s=100.0, lateral=3.0, speed=25.0),
+            target_speed=25.0,
+            lateral=3.0,
+            changes=[LaneChange(at_time=2.0, lateral=-3.0, speed=20.0)],
+        ),
+        OpponentPlan(
+            spawn=CarSpawn(s=300.0, lateral=-3.0, speed=25.0),
+            target_speed=25.0,
+            lateral=-3.0,
+            changes=[LaneChange(at_s=400.0, lateral=3.0)],
+        ),
     ]
     sim.reset(Scenario(track=TRACK, ego=CarSpawn(s=10.0, lateral=0.0, speed=0.0), opponents=plans))
     drive(sim, CarControl(brake=1.0), 1.9)
     positions = sim.track_positions()
-    assert positions[1, 1] == pytest.approx(3.0, abs=0.2)   # before its time
+    assert positions[1, 1] == pytest.approx(3.0, abs=0.2)  # before its time
     assert positions[2, 1] == pytest.approx(-3.0, abs=0.2)  # before its distance (s about 350)
     drive(sim, CarControl(brake=1.0), 8.0)
     positions = sim.track_positions()
@@ -61,7 +69,7 @@ def test_rear_ending_a_car_is_a_collision_with_damage(sim):
     assert sim.sensors().damage > 0.0 and sim.state.damage[1] > 0.0
     assert not any(e.wall_collision for e in events)
     gap = np.hypot(*(sim.car_poses()[1, :2] - sim.car_poses()[0, :2]))
-    assert gap > 4.0                                      # the boxes do not stay inside each other
+    assert gap > 4.0  # the boxes do not stay inside each other
 
 
 def test_hitting_the_barrier_is_a_wall_collision_and_the_car_stays_inside(sim):
@@ -82,10 +90,18 @@ def test_damage_factor_zero_means_no_damage(sim):
 
 
 def _scenario() -> Scenario:
-    return Scenario(track=TRACK, ego=CarSpawn(s=10.0, lateral=0.0, speed=10.0), opponents=[
-        OpponentPlan(spawn=CarSpawn(s=40.0, lateral=2.0, speed=15.0), target_speed=20.0, lateral=2.0,
-                     changes=[LaneChange(at_time=1.0, lateral=-1.0)]),
-    ])
+    return Scenario(
+        track=TRACK,
+        ego=CarSpawn(s=10.0, lateral=0.0, speed=10.0),
+        opponents=[
+            OpponentPlan(
+                spawn=CarSpawn(s=40.0, lateral=2.0, speed=15.0),
+                target_speed=20.0,
+                lateral=2.0,
+                changes=[LaneChange(at_time=1.0, lateral=-1.0)],
+            ),
+        ],
+    )
 
 
 def _rollout(sim: Simulator, seed: int) -> np.ndarray:
@@ -93,8 +109,7 @@ def _rollout(sim: Simulator, seed: int) -> np.ndarray:
     rng = np.random.default_rng(seed)
     for _ in range(200):
         sim.step(CarControl(steer=rng.uniform(-0.3, 0.3), accel=rng.uniform(0, 1), brake=rng.uniform(0, 0.2)))
-    return np.concatenate([sim.car_poses().ravel(),
-                           sim.sensors().values])
+    return np.concatenate([sim.car_poses().ravel(), sim.sensors().values])
 
 
 def test_deterministic_for_a_seed():
@@ -108,12 +123,20 @@ extreme = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_f
 
 
 @settings(max_examples=15, deadline=None)
-@given(st.lists(st.tuples(extreme, extreme, extreme, extreme, st.one_of(st.none(), st.integers(-5, 10))),
-                min_size=1, max_size=8),
-       st.floats(0.0, 80.0))
+@given(
+    st.lists(
+        st.tuples(extreme, extreme, extreme, extreme, st.one_of(st.none(), st.integers(-5, 10))), min_size=1, max_size=8
+    ),
+    st.floats(0.0, 80.0),
+)
 def test_no_nan_under_extreme_controls(sim, commands, speed):
-    sim.reset(Scenario(track=TRACK, ego=CarSpawn(s=30.0, lateral=1.0, speed=speed), opponents=[
-        OpponentPlan(spawn=CarSpawn(s=45.0, lateral=0.0, speed=speed), target_speed=speed, lateral=0.0)]))
+    sim.reset(
+        Scenario(
+            track=TRACK,
+            ego=CarSpawn(s=30.0, lateral=1.0, speed=speed),
+            opponents=[OpponentPlan(spawn=CarSpawn(s=45.0, lateral=0.0, speed=speed), target_speed=speed, lateral=0.0)],
+        )
+    )
     for step in range(150):
         steer, accel, brake, clutch, gear = commands[step % len(commands)]
         sim.step(CarControl(steer=steer, accel=accel, brake=brake, clutch=clutch, gear=gear))

@@ -20,8 +20,25 @@ def _record(root, task: str):
     from torcs_recording.cli import main
 
     with contextlib.redirect_stdout(io.StringIO()):
-        assert main(["--task", task, "--episodes", "1", "--image-size", "32x48", "--seed", "0", "--root", str(root),
-                     "--repo-id", f"local/{task}"]) == 0
+        assert (
+            main(
+                [
+                    "--task",
+                    task,
+                    "--episodes",
+                    "1",
+                    "--image-size",
+                    "32x48",
+                    "--seed",
+                    "0",
+                    "--root",
+                    str(root),
+                    "--repo-id",
+                    f"local/{task}",
+                ]
+            )
+            == 0
+        )
 
 
 @pytest.fixture(scope="module")

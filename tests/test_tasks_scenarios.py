@@ -74,8 +74,10 @@ def test_families_name_no_side():
 
 @pytest.mark.parametrize("task", TASKS)
 def test_seeds_differ_and_repeat(task):
-    starts = {(round(s.ego.s, 3), round(s.ego.speed, 3), round(s.ego.lateral, 3))
-              for s in (make_scenario(task, seed) for seed in range(10))}
+    starts = {
+        (round(s.ego.s, 3), round(s.ego.speed, 3), round(s.ego.lateral, 3))
+        for s in (make_scenario(task, seed) for seed in range(10))
+    }
     assert len(starts) == 10
     assert make_scenario(task, 7) == make_scenario(task, 7)
 

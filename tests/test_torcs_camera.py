@@ -22,15 +22,15 @@ from torcs_lerobot.torcs import TorcsCamera, torcs_missing_reason
 pytestmark = pytest.mark.skipif(torcs_missing_reason(gui=True) is not None, reason=str(torcs_missing_reason(gui=True)))
 
 CAMERA = TorcsCamera()
-CAR_HALF_LENGTH = 2.26   # m, car1-trb1: the opponent's visible rear is this far behind its centre
-EYE_FORWARD = 0.75       # m, the bonnet view's eye ahead of the centre of gravity (car1-trb1's driver x)
+CAR_HALF_LENGTH = 2.26  # m, car1-trb1: the opponent's visible rear is this far behind its centre
+EYE_FORWARD = 0.75  # m, the bonnet view's eye ahead of the centre of gravity (car1-trb1's driver x)
 
 
 def _car_column(frame: np.ndarray) -> tuple[float, int]:
     """Mean column and count of the opponent's pixels: car1-trb1's blue livery below the sky."""
     rgb = frame.astype(np.int16)
     blue = rgb[..., 2] - np.maximum(rgb[..., 0], rgb[..., 1]) > 40
-    blue[:40] = False                                                  # the sky strip at the top of the crop
+    blue[:40] = False  # the sky strip at the top of the crop
     columns = np.nonzero(blue)[1]
     return (float(columns.mean()) if len(columns) else math.nan), len(columns)
 
@@ -57,19 +57,19 @@ def test_pass_left_frames_show_the_car_ahead_and_follow_the_poses():
         expert.reset(scenario, view)
         frames, poses, stamps = [view.frame], [view.poses.copy()], [backend.instance.frames.race_time()]
         start = stamps[0]
-        while view.time < 2.5:                                          # the ego pulls out and draws level
+        while view.time < 2.5:  # the ego pulls out and draws level
             view = backend.step(expert.act(view))
             frames.append(view.frame)
             poses.append(view.poses.copy())
             stamps.append(backend.instance.frames.race_time())
-            assert stamps[-1] - start == pytest.approx(view.time, abs=1e-9)   # drawn at this state's time
+            assert stamps[-1] - start == pytest.approx(view.time, abs=1e-9)  # drawn at this state's time
         pid, display_pid = backend.instance.pid, backend.instance.display.pid
     finally:
         backend.close()
     assert frames[0].shape == (CAMERA.height - CAMERA.crop_top, CAMERA.width, 3) and frames[0].dtype == np.uint8
-    assert all(not np.array_equal(a, b) for a, b in zip(frames[::10], frames[5::10]))   # the view moves
+    assert all(not np.array_equal(a, b) for a, b in zip(frames[::10], frames[5::10]))  # the view moves
     column, pixels = _car_column(frames[0])
-    assert pixels > 50 and abs(column - CAMERA.width / 2) < 20         # the car ahead, in the middle
+    assert pixels > 50 and abs(column - CAMERA.width / 2) < 20  # the car ahead, in the middle
     # As the ego passes on the left, the opponent drifts to the right of the frame, where its pose says.
     seen = []
     for frame, pose in zip(frames, poses):
@@ -81,7 +81,7 @@ def test_pass_left_frames_show_the_car_ahead_and_follow_the_poses():
     columns, expected = np.array(seen).T
     assert np.mean(np.abs(columns - expected)) < 8.0 and np.max(np.abs(columns - expected)) < 25.0
     assert columns[-1] - columns[0] > 60.0 and np.all(np.diff(columns[::5]) > 0)
-    assert not process_alive(pid) and not process_alive(display_pid)                  # TORCS and its Xvfb are gone
+    assert not process_alive(pid) and not process_alive(display_pid)  # TORCS and its Xvfb are gone
 
 
 def test_two_camera_instances_run_on_their_own_displays():
@@ -94,8 +94,8 @@ def test_two_camera_instances_run_on_their_own_displays():
         assert all(view.frame is not None for view in views)
         for _ in range(4):
             views = [backend.step(CarControl(accel=0.5)) for backend in backends]
-        assert all(view.frame is not None for view in views)            # step 4: a frame (every 2nd step)
-        assert backends[0].step(CarControl(accel=0.5)).frame is None   # step 5: none
+        assert all(view.frame is not None for view in views)  # step 4: a frame (every 2nd step)
+        assert backends[0].step(CarControl(accel=0.5)).frame is None  # step 5: none
     finally:
         for backend in backends:
             backend.close()
@@ -121,19 +121,25 @@ def test_killing_the_python_side_leaves_neither_torcs_nor_xvfb(tmp_path):
     while any(process_alive(pid) for pid in pids) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(process_alive(pid) for pid in pids)
-    subprocess.run(["rm", "-rf", local_dir, frame_file], check=True)   # the killed launcher could not clean up
+    subprocess.run(["rm", "-rf", local_dir, frame_file], check=True)  # the killed launcher could not clean up
 
 
 def test_env_observes_torcs_frames():
     import cv2
     import gymnasium as gym
 
-    env = gym.make("torcs_lerobot/Torcs-v0", task="pass_left", backend="torcs", camera="torcs",
-                   image_size=(55, 100), control_steps_per_step=5)
+    env = gym.make(
+        "torcs_lerobot/Torcs-v0",
+        task="pass_left",
+        backend="torcs",
+        camera="torcs",
+        image_size=(55, 100),
+        control_steps_per_step=5,
+    )
     try:
         observation, _ = env.reset(seed=0)
         for _ in range(2):
-            frame = env.unwrapped.view.frame                            # TORCS's frame of the observed state
+            frame = env.unwrapped.view.frame  # TORCS's frame of the observed state
             assert np.array_equal(observation["pixels"], cv2.resize(frame, (100, 55), interpolation=cv2.INTER_AREA))
             observation, *_ = env.step(np.array([0.0, 0.5, 0.0], dtype=np.float32))
     finally:

@@ -37,7 +37,7 @@ def test_meta_restart_relaunches_the_race():
             state = client.step(CarControl(accel=1.0, gear=1))
         assert state["distRaced"][0] > 1.0
         first_pid = instance.pid
-        state = client.restart()                      # meta 1 -> ***restart***, TORCS exits and comes back
+        state = client.restart()  # meta 1 -> ***restart***, TORCS exits and comes back
         assert client.race_restarted
         assert state["distRaced"][0] == 0.0 and state["speedX"][0] == pytest.approx(0.0, abs=0.5)
         assert instance.launches == 2 and instance.pid != first_pid
@@ -50,17 +50,22 @@ def test_two_instances_race_in_parallel_on_their_own_ports():
     backends = [make_backend("torcs") for _ in range(2)]
     try:
         assert backends[0].port != backends[1].port
-        slow = Scenario(track="tl-street", ego=CarSpawn(s=100.0, lateral=0.0, speed=0.0), max_time=20.0,
-                        name="lap::seed=0")
-        traffic = Scenario(track="road/g-track-1", ego=CarSpawn(s=100.0, lateral=0.0, speed=0.0), max_time=20.0,
-                           opponents=[OpponentPlan(CarSpawn(140.0, 0.0, 0.0), target_speed=5.0, lateral=0.0)],
-                           name="lap::seed=0")
+        slow = Scenario(
+            track="tl-street", ego=CarSpawn(s=100.0, lateral=0.0, speed=0.0), max_time=20.0, name="lap::seed=0"
+        )
+        traffic = Scenario(
+            track="road/g-track-1",
+            ego=CarSpawn(s=100.0, lateral=0.0, speed=0.0),
+            max_time=20.0,
+            opponents=[OpponentPlan(CarSpawn(140.0, 0.0, 0.0), target_speed=5.0, lateral=0.0)],
+            name="lap::seed=0",
+        )
         views = [backends[0].reset(slow, 0), backends[1].reset(traffic, 0)]
         assert [len(v.poses) for v in views] == [1, 2]
         for _ in range(100):
             views = [backends[0].step(CarControl(accel=1.0)), backends[1].step(CarControl(brake=1.0))]
         assert views[0].field("speedX") > 20.0 and views[1].field("speedX") < 1.0
-        assert views[1].poses[1, 0] != views[1].poses[0, 0]           # the traffic car drives off
+        assert views[1].poses[1, 0] != views[1].poses[0, 0]  # the traffic car drives off
     finally:
         for backend in backends:
             backend.close()

@@ -17,7 +17,7 @@ TRACK = RaceTrack("tl-street", "road", None)
 
 def test_grid_slots_follow_torcs_formula():
     grid = StartingGrid(rows=2, pole="right", to_start=25.0, column_distance=20.0, column_offset=10.0)
-    assert grid.slot(0, LENGTH, WIDTH) == pytest.approx((1975.0, -2.0))   # right third of the track
+    assert grid.slot(0, LENGTH, WIDTH) == pytest.approx((1975.0, -2.0))  # right third of the track
     assert grid.slot(1, LENGTH, WIDTH) == pytest.approx((1965.0, 2.0))
     assert grid.slot(2, LENGTH, WIDTH) == pytest.approx((1955.0, -2.0))
     left = StartingGrid(rows=2, pole="left", to_start=25.0, column_distance=20.0, column_offset=10.0)
@@ -40,10 +40,19 @@ def test_fit_grid_puts_cars_on_their_side():
 
 def test_race_for_scenario_rolling_start_and_files(tmp_path):
     scenario = Scenario(
-        track="tl-street", ego=CarSpawn(s=200.0, lateral=0.0, speed=18.0),
-        opponents=[OpponentPlan(CarSpawn(s=220.0, lateral=-0.5, speed=12.0), target_speed=12.0, lateral=-0.5,
-                                changes=[LaneChange(at_time=2.0, lateral=3.0)])],
-        max_time=30.0, damage_factor=0.0, name="pass_left:pass_left:seed=1",
+        track="tl-street",
+        ego=CarSpawn(s=200.0, lateral=0.0, speed=18.0),
+        opponents=[
+            OpponentPlan(
+                CarSpawn(s=220.0, lateral=-0.5, speed=12.0),
+                target_speed=12.0,
+                lateral=-0.5,
+                changes=[LaneChange(at_time=2.0, lateral=3.0)],
+            )
+        ],
+        max_time=30.0,
+        damage_factor=0.0,
+        name="pass_left:pass_left:seed=1",
     )
     race = race_for_scenario(scenario, TRACK, LENGTH, WIDTH)
     assert race.handover == pytest.approx(18.0 / RUN_UP_ACCEL)

@@ -139,8 +139,9 @@ def test_ray_casts_in_a_corner_match_the_circles():
         for offset_deg in (0.0, 10.0, -20.0, 90.0, -90.0, 60.0, -60.0):
             direction = heading + math.radians(offset_deg)
             dx, dy = math.cos(direction), math.sin(direction)
-            expected = min(circle_hit(px, py, dx, dy, cx, cy, radius - half),
-                           circle_hit(px, py, dx, dy, cx, cy, radius + half))
+            expected = min(
+                circle_hit(px, py, dx, dy, cx, cy, radius - half), circle_hit(px, py, dx, dy, cx, cy, radius + half)
+            )
             # the analytic answer holds while the hit lies on the corner (centre angles -90..0 deg)
             hit_angle = math.degrees(math.atan2(py + expected * dy - cy, px + expected * dx - cx))
             assert -90.0 < hit_angle < 0.0

@@ -14,24 +14,53 @@ TORCS_TRACKS_DIR = Path("/usr/share/games/torcs/tracks")
 
 # TORCS 1.3.7's own lengths (docs/tracks.md, from torcs-data), m.
 TORCS_LENGTHS = {
-    "road/aalborg": 2587.5, "road/alpine-1": 6355.6, "road/alpine-2": 3773.6, "road/brondehach": 3919.3,
-    "road/corkscrew": 3608.5, "road/e-track-1": 3243.6, "road/e-track-2": 5380.5, "road/e-track-3": 4208.4,
-    "road/e-track-4": 7041.7, "road/e-track-6": 4441.3, "road/eroad": 3260.4, "road/forza": 5784.1,
-    "road/g-track-1": 2057.6, "road/g-track-2": 3185.8, "road/g-track-3": 2843.1, "road/ole-road-1": 6282.8,
-    "road/ruudskogen": 3274.2, "road/spring": 22129.8, "road/street-1": 3823.0, "road/wheel-1": 4328.5,
+    "road/aalborg": 2587.5,
+    "road/alpine-1": 6355.6,
+    "road/alpine-2": 3773.6,
+    "road/brondehach": 3919.3,
+    "road/corkscrew": 3608.5,
+    "road/e-track-1": 3243.6,
+    "road/e-track-2": 5380.5,
+    "road/e-track-3": 4208.4,
+    "road/e-track-4": 7041.7,
+    "road/e-track-6": 4441.3,
+    "road/eroad": 3260.4,
+    "road/forza": 5784.1,
+    "road/g-track-1": 2057.6,
+    "road/g-track-2": 3185.8,
+    "road/g-track-3": 2843.1,
+    "road/ole-road-1": 6282.8,
+    "road/ruudskogen": 3274.2,
+    "road/spring": 22129.8,
+    "road/street-1": 3823.0,
+    "road/wheel-1": 4328.5,
     "road/wheel-2": 6205.5,
-    "oval/a-speedway": 1908.3, "oval/b-speedway": 3999.1, "oval/c-speedway": 3294.4, "oval/d-speedway": 3427.4,
-    "oval/e-speedway": 4103.8, "oval/e-track-5": 1621.7, "oval/f-speedway": 3703.8, "oval/g-speedway": 2977.6,
+    "oval/a-speedway": 1908.3,
+    "oval/b-speedway": 3999.1,
+    "oval/c-speedway": 3294.4,
+    "oval/d-speedway": 3427.4,
+    "oval/e-speedway": 4103.8,
+    "oval/e-track-5": 1621.7,
+    "oval/f-speedway": 3703.8,
+    "oval/g-speedway": 2977.6,
     "oval/michigan": 2311.8,
-    "dirt/dirt-1": 1072.9, "dirt/dirt-2": 1760.9, "dirt/dirt-3": 2205.9, "dirt/dirt-4": 3260.4,
-    "dirt/dirt-5": 1072.9, "dirt/dirt-6": 3147.5, "dirt/mixed-1": 1014.2, "dirt/mixed-2": 1412.9,
+    "dirt/dirt-1": 1072.9,
+    "dirt/dirt-2": 1760.9,
+    "dirt/dirt-3": 2205.9,
+    "dirt/dirt-4": 3260.4,
+    "dirt/dirt-5": 1072.9,
+    "dirt/dirt-6": 3147.5,
+    "dirt/mixed-1": 1014.2,
+    "dirt/mixed-2": 1412.9,
 }
-needs_torcs_data = pytest.mark.skipif(not TORCS_TRACKS_DIR.is_dir(),
-                                      reason=f"torcs-data not installed ({TORCS_TRACKS_DIR} missing)")
+needs_torcs_data = pytest.mark.skipif(
+    not TORCS_TRACKS_DIR.is_dir(), reason=f"torcs-data not installed ({TORCS_TRACKS_DIR} missing)"
+)
 
 
-def write_track(path: Path, segments: str, main_extra: str = "", version: int = 4, prolog: str = "",
-                surfaces: str = "") -> Path:
+def write_track(
+    path: Path, segments: str, main_extra: str = "", version: int = 4, prolog: str = "", surfaces: str = ""
+) -> Path:
     path.write_text(f"""<?xml version="1.0" encoding="UTF-8"?>
 {prolog}
 <params name="test" type="trackdef" mode="mw">
@@ -41,7 +70,7 @@ def write_track(path: Path, segments: str, main_extra: str = "", version: int = 
     <attnum name="width" unit="m" val="10"/>
     <attstr name="surface" val="asphalt"/>
     {main_extra}
-    <section name="{'Track Segments' if version >= 4 else 'segments'}">{segments}</section>
+    <section name="{"Track Segments" if version >= 4 else "segments"}">{segments}</section>
   </section>
 </params>""")
     return path
@@ -130,14 +159,16 @@ def test_version_4_sides_and_borders_shift_the_frame(tmp_path):
 
 def test_external_entities_are_inlined_or_stripped(tmp_path):
     (tmp_path / "surf.xml").write_text(
-        '<?xml version="1.0"?>\n<section name="asphalt"><attnum name="friction" val="1.3"/></section>')
+        '<?xml version="1.0"?>\n<section name="asphalt"><attnum name="friction" val="1.3"/></section>'
+    )
     prolog = """<!DOCTYPE params SYSTEM "params.dtd" [
 <!ENTITY default-surfaces SYSTEM "surf.xml">
 <!ENTITY default-objects SYSTEM "missing.xml">
 ]>"""
     segments = '<section name="a"><attstr name="type" val="str"/><attnum name="lg" val="100"/></section>'
-    path = write_track(tmp_path / "t.xml", segments, prolog=prolog,
-                       surfaces="&default-surfaces; &default-objects; &undeclared;")
+    path = write_track(
+        tmp_path / "t.xml", segments, prolog=prolog, surfaces="&default-surfaces; &default-objects; &undeclared;"
+    )
     assert parse_track_xml(path).surface_friction == pytest.approx(1.3)
 
 
@@ -148,8 +179,7 @@ def test_repeated_attribute_keeps_the_first_value(tmp_path):
 
 
 def test_bad_input_names_the_problem(tmp_path):
-    bad = write_track(tmp_path / "bad.xml",
-                      '<section name="a"><attstr name="type" val="zigzag"/></section>')
+    bad = write_track(tmp_path / "bad.xml", '<section name="a"><attstr name="type" val="zigzag"/></section>')
     with pytest.raises(ValueError, match="zigzag"):
         parse_track_xml(bad)
     (tmp_path / "junk.xml").write_text("not xml")

@@ -74,6 +74,7 @@ def test_trpo_step_improves_within_max_kl(max_kl):
 def test_trpo_step_rejects_and_restores_when_nothing_improves():
     params, surrogate, kl = _gaussian_problem()
     start = [p.detach().clone() for p in params]
+
     # Its gradient at the start points up, but every step the line search tries makes it worse.
     def bowl():
         return params[0].sum() - 1e9 * (params[0] ** 2).sum()
@@ -112,8 +113,15 @@ def test_reward_terms_are_what_the_config_says():
 
 def _path(length: int, seed: int, terminated: bool) -> Path:
     observations = {"observation.state": np.full((length, 10), seed, dtype=np.float32)}
-    return Path(observations, np.zeros((length, 3), np.float32), None, np.ones(length), terminated,
-                {"observation.state": np.zeros(10, np.float32)}, seed)
+    return Path(
+        observations,
+        np.zeros((length, 3), np.float32),
+        None,
+        np.ones(length),
+        terminated,
+        {"observation.state": np.zeros(10, np.float32)},
+        seed,
+    )
 
 
 def test_path_buffer_keeps_the_most_recent_paths():

@@ -65,8 +65,11 @@ def main(argv: list[str] | None = None) -> None:
     for name, group in groups.items():
         paths = {episode["task"]: episode["path"] for episode in group}
         margin = None if name in LONG_DRIVES else FOCUS_MARGIN_M
-        written.append(plot_trajectories(group[0]["geometry"], paths, args.output / f"trajectories_{name}.png",
-                                         focus_margin=margin))
+        written.append(
+            plot_trajectories(
+                group[0]["geometry"], paths, args.output / f"trajectories_{name}.png", focus_margin=margin
+            )
+        )
     summary = [
         {key: episode[key] for key in ("task", "track", "fps", "dist_raced", "success", "reason")}
         | {"frames": len(episode["frames"])}

@@ -79,8 +79,12 @@ class DrivingView:
             "dims": self.dims.astype(np.float64),
             "sensors": self.sensors.astype(np.float32),
             "time": float(self.time),
-            "events": {"car_collision": bool(events.car_collision), "wall_collision": bool(events.wall_collision),
-                       "damage_delta": float(events.damage_delta), "off_track": bool(events.off_track)},
+            "events": {
+                "car_collision": bool(events.car_collision),
+                "wall_collision": bool(events.wall_collision),
+                "damage_delta": float(events.damage_delta),
+                "off_track": bool(events.off_track),
+            },
             "track": self.track.name,
             "scenario": scenario,
         }
@@ -105,8 +109,11 @@ class DrivingView:
 
 def state_of(batched: dict[str, Any], index: int) -> dict[str, Any]:
     """Sub-env `index`'s `info["state"]` from a vector env's info (gymnasium stacks every leaf across envs)."""
-    return {key: state_of(value, index) if isinstance(value, dict) else value[index]
-            for key, value in batched.items() if not key.startswith("_")}
+    return {
+        key: state_of(value, index) if isinstance(value, dict) else value[index]
+        for key, value in batched.items()
+        if not key.startswith("_")
+    }
 
 
 def no_events() -> StepEvents:

@@ -71,13 +71,22 @@ class TaskSpec:
 PASS_LABELS = ("pass right", "pass left")
 TURN_LABELS = ("outside lane", "inside lane")
 TASK_SPECS = {
-    **{task: TaskSpec(task, "tl-street", PASS_LABELS, description=TASK_TEXTS[task])
-       for task in ("pass_left", "pass_right", "pass")},
-    **{task: TaskSpec(task, "tl-corners", TURN_LABELS, description=TASK_TEXTS[task])
-       for task in ("turn_inside", "turn_outside", "turn")},
+    **{
+        task: TaskSpec(task, "tl-street", PASS_LABELS, description=TASK_TEXTS[task])
+        for task in ("pass_left", "pass_right", "pass")
+    },
+    **{
+        task: TaskSpec(task, "tl-corners", TURN_LABELS, description=TASK_TEXTS[task])
+        for task in ("turn_inside", "turn_outside", "turn")
+    },
     # A pass, the run to the corner and 1.5 s or more in it: 14 s.
-    "mixed": TaskSpec("mixed", "tl-dirt", SUBTASKS, frames=140,
-                      description="pass the car ahead, then take the corner in the stated lane"),
+    "mixed": TaskSpec(
+        "mixed",
+        "tl-dirt",
+        SUBTASKS,
+        frames=140,
+        description="pass the car ahead, then take the corner in the stated lane",
+    ),
     # About one lap of tl-corners (2.3 km) for the scripted expert.
     "lap": TaskSpec("lap", "tl-corners", ("free driving",), frames=1200, description=TASK_TEXTS["lap"]),
     # InfoGAIL's distance setting (Li, Song, Ermon 2017, Table 2): 500 frames among slower traffic.
@@ -184,8 +193,11 @@ def _slow_car_ahead(ego_s: float, rng: np.random.Generator, track: TrackGeometry
     opponent_lateral = float(rng.uniform(-0.5, 0.5))
     opponent_speed = float(rng.uniform(10.0, 13.0))
     gap = float(rng.uniform(17.0, 22.0))  # centre to centre, m
-    ego = CarSpawn(s=ego_s % track.length, lateral=opponent_lateral + float(rng.uniform(-0.3, 0.3)),
-                   speed=opponent_speed + float(rng.uniform(8.0, 10.0)))
+    ego = CarSpawn(
+        s=ego_s % track.length,
+        lateral=opponent_lateral + float(rng.uniform(-0.3, 0.3)),
+        speed=opponent_speed + float(rng.uniform(8.0, 10.0)),
+    )
     spawn = CarSpawn(s=(ego_s + gap) % track.length, lateral=opponent_lateral, speed=opponent_speed)
     return ego, OpponentPlan(spawn=spawn, target_speed=opponent_speed, lateral=opponent_lateral)
 
@@ -206,8 +218,11 @@ def _turn_scenario(task: str, seed: int, track: TrackGeometry, rng: np.random.Ge
     direction = (1, -1)[seed % 2]  # alternate left- and right-hand corners across seeds
     same_way = [c for c in corners if c.direction == direction] or corners
     corner = same_way[(seed // 2) % len(same_way)]
-    ego = CarSpawn(s=(corner.start - float(rng.uniform(25.0, 35.0))) % track.length,
-                   lateral=float(rng.uniform(-1.0, 1.0)), speed=float(rng.uniform(12.0, 15.0)))
+    ego = CarSpawn(
+        s=(corner.start - float(rng.uniform(25.0, 35.0))) % track.length,
+        lateral=float(rng.uniform(-1.0, 1.0)),
+        speed=float(rng.uniform(12.0, 15.0)),
+    )
     return Scenario(track=track.name, ego=ego, opponents=[], subtasks=(task,), name=f"{task}:seed={seed}")
 
 
@@ -219,8 +234,7 @@ def _mixed_scenario(seed: int, track: TrackGeometry, rng: np.random.Generator) -
         raise ValueError(f"track {track.name!r}: longest straight is {length:.0f} m, mixed needs {needed:.0f} m")
     subtasks = (SUBTASKS[seed % 2], SUBTASKS[2 + (seed // 2) % 2])
     ego, opponent = _slow_car_ahead(start + length - needed - float(rng.uniform(0.0, 20.0)), rng, track)
-    return Scenario(track=track.name, ego=ego, opponents=[opponent], subtasks=subtasks,
-                    name=f"mixed:seed={seed}")
+    return Scenario(track=track.name, ego=ego, opponents=[opponent], subtasks=subtasks, name=f"mixed:seed={seed}")
 
 
 def _traffic_scenario(seed: int, track: TrackGeometry, rng: np.random.Generator) -> Scenario:
@@ -229,8 +243,11 @@ def _traffic_scenario(seed: int, track: TrackGeometry, rng: np.random.Generator)
     Each car keeps its lane; in a lane the car behind is never faster than the one ahead, so the
     traffic never runs into itself and only the ego has to overtake.
     """
-    ego = CarSpawn(s=float(rng.uniform(0.0, 100.0)), lateral=-LANE_OFFSET + float(rng.uniform(-0.3, 0.3)),
-                   speed=float(rng.uniform(19.0, 21.0)))
+    ego = CarSpawn(
+        s=float(rng.uniform(0.0, 100.0)),
+        lateral=-LANE_OFFSET + float(rng.uniform(-0.3, 0.3)),
+        speed=float(rng.uniform(19.0, 21.0)),
+    )
     gaps = rng.uniform(45.0, 75.0, TRAFFIC_CARS)  # m from one car to the next along the track
     ahead = np.cumsum(gaps)
     lanes = rng.choice([-1.0, 1.0], TRAFFIC_CARS) * LANE_OFFSET

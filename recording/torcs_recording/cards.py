@@ -46,8 +46,12 @@ def render_description(root: str | Path, repo_id: str) -> str:
     task = recording.get("task", "unknown")
     height, width, _ = info.features[IMAGE_KEY]["shape"]
     seeds = sorted(record["seed"] for record in episodes if record.get("seed") is not None)
-    environment = jinja2.Environment(loader=jinja2.FileSystemLoader(CARDS_DIR), undefined=jinja2.StrictUndefined,
-                                     trim_blocks=True, keep_trailing_newline=True)
+    environment = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(CARDS_DIR),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        keep_trailing_newline=True,
+    )
     template = environment.get_template(f"{family(task)}.md")
     return template.render(
         repo_id=repo_id,

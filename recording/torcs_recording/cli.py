@@ -108,8 +108,12 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
     args.root = args.root.expanduser().resolve()
     check_root(args.root, args.resume)
     recorded = read_recording_info(args.root) if args.resume and has_dataset(args.root) else {}
-    defaults = {**DEFAULTS, "image_size": parse_image_size(DEFAULTS["image_size"]), "frames": args.spec.frames,
-                "fps": args.spec.fps}
+    defaults = {
+        **DEFAULTS,
+        "image_size": parse_image_size(DEFAULTS["image_size"]),
+        "frames": args.spec.frames,
+        "fps": args.spec.fps,
+    }
     for key, option in RESUME_SETTINGS.items():
         # (a dataset recorded before --camera existed shows our camera; other settings it lacks are not checked)
         given, before = getattr(args, key), recorded.get(key, "ours" if key == "camera" and recorded else None)
@@ -268,8 +272,16 @@ def record(args: argparse.Namespace, stop: StopBetweenFrames) -> int:
 
     backend_kwargs = {"host": args.host, "port": args.port} if args.backend == "scr" else {}
     try:  # the env checks the combination (e.g. --camera torcs needs --backend torcs) before any backend starts
-        recorder = EpisodeRecorder(args.task, args.frames, args.fps, args.backend, args.expert, args.image_size,
-                                   backend_kwargs, camera=args.camera)
+        recorder = EpisodeRecorder(
+            args.task,
+            args.frames,
+            args.fps,
+            args.backend,
+            args.expert,
+            args.image_size,
+            backend_kwargs,
+            camera=args.camera,
+        )
     except ValueError as error:
         raise RecordError(str(error).splitlines()[0]) from None
     backend_failure = None
@@ -323,8 +335,9 @@ def record(args: argparse.Namespace, stop: StopBetweenFrames) -> int:
     print("\n".join(summary.lines()))
     if summary.interrupted:
         if backend_failure:
-            raise RecordError(f"{backend_failure}; the saved episodes are kept: fix the backend, then "
-                              f"{continue_command(args)}")
+            raise RecordError(
+                f"{backend_failure}; the saved episodes are kept: fix the backend, then {continue_command(args)}"
+            )
         print(f"continue with: {continue_command(args)}")
         return stop.exit_code
     if args.push:

@@ -227,8 +227,12 @@ def build_parser() -> argparse.ArgumentParser:
     pull_cmd.add_argument("--endpoint", help="the hub or mirror URL (sets HF_ENDPOINT; default: HF_ENDPOINT)")
     pull_cmd.add_argument("--revision", help="branch, tag or commit (default: the v3.0 tag for datasets)")
     for command in (push_cmd, pull_cmd):
-        command.add_argument("--repo-type", choices=("dataset", "model"), default="dataset",
-                             help="dataset, or model for a policy (config.json + model.safetensors)")
+        command.add_argument(
+            "--repo-type",
+            choices=("dataset", "model"),
+            default="dataset",
+            help="dataset, or model for a policy (config.json + model.safetensors)",
+        )
     return parser
 
 
@@ -238,8 +242,14 @@ def main(argv: list[str] | None = None) -> int:
         os.environ["HF_ENDPOINT"] = args.endpoint  # read when huggingface_hub is imported
     try:
         if args.command == "push":
-            where = push(args.root, args.repo_id, repo_type=args.repo_type, mirror=args.mirror,
-                         git_url=args.git_url, private=args.private)
+            where = push(
+                args.root,
+                args.repo_id,
+                repo_type=args.repo_type,
+                mirror=args.mirror,
+                git_url=args.git_url,
+                private=args.private,
+            )
             print(f"pushed {args.root} as {args.repo_type} {args.repo_id} to {where}")
         else:
             dest = pull(args.repo_id, args.dest, repo_type=args.repo_type, revision=args.revision)

@@ -105,8 +105,9 @@ class EpisodeRecorder:
             image = self._timed("rendering", self.env.render)
             control = self._timed("expert", self.driver.act, view)
             action = np.clip(np.array([control.steer, control.accel, control.brake], dtype=np.float32), low, high)
-            frame = Frame(image, observation["agent_pos"], observation["sensors"], action,
-                          int(self.driver.label(view)), text)
+            frame = Frame(
+                image, observation["agent_pos"], observation["sensors"], action, int(self.driver.label(view)), text
+            )
             self._timed("encoding", store.add_frame, frame.as_lerobot())
             on_frame()
             observation, _, terminated, truncated, info = self._timed("simulation", self.env.step, action)
@@ -125,8 +126,16 @@ class EpisodeRecorder:
 
     def episode_metadata(self, scenario, seed: int, views) -> dict:
         """What the sidecar keeps per episode (it survives LeRobot's dataset tools)."""
-        metadata = {"task": self.task, "seed": seed, "track": scenario.track, "backend": self.backend,
-                    "expert": self.expert, "camera": self.camera, "frames": self.frames, "scenario": scenario.name}
+        metadata = {
+            "task": self.task,
+            "seed": seed,
+            "track": scenario.track,
+            "backend": self.backend,
+            "expert": self.expert,
+            "camera": self.camera,
+            "frames": self.frames,
+            "scenario": scenario.name,
+        }
         if self.task == "mixed":
             subtasks = list(scenario.subtasks)
             metadata.update(label=[subtask_id(name) for name in subtasks], subtasks=subtasks)
@@ -166,9 +175,15 @@ class RecordingSummary:
         return lines
 
 
-def record_episodes(recorder: EpisodeRecorder, store, episodes: int, first_seed: int, summary: RecordingSummary,
-                    on_frame: Callable[[], None] = lambda: None,
-                    on_episode: Callable[[EpisodeResult], None] = lambda result: None) -> RecordingSummary:
+def record_episodes(
+    recorder: EpisodeRecorder,
+    store,
+    episodes: int,
+    first_seed: int,
+    summary: RecordingSummary,
+    on_frame: Callable[[], None] = lambda: None,
+    on_episode: Callable[[EpisodeResult], None] = lambda result: None,
+) -> RecordingSummary:
     """Record until `store` holds `episodes` episodes, re-recording failed seeds with the next one.
 
     `summary` is filled as episodes finish, so it is complete up to an interruption too.

@@ -21,8 +21,10 @@ STATE_KEY = "observation.state"
 SENSORS_KEY = "observation.sensors"
 ACTION_KEY = "action"
 LABEL_KEY = "latent_label"
-LABEL_USE = ("evaluation only: the latent mode (side or lane) the expert drove; no policy input, and the "
-             "per-frame task text names only the family")
+LABEL_USE = (
+    "evaluation only: the latent mode (side or lane) the expert drove; no policy input, and the "
+    "per-frame task text names only the family"
+)
 
 # `observation.state` is the env's `agent_pos` (speeds in km/h as SCR reports them), named as the env names it.
 STATE_NAMES = AUX_NAMES
@@ -42,14 +44,14 @@ def parse_image_size(text: str) -> tuple[int, int]:
     height, width = int(match.group(1)), int(match.group(2))
     if not (16 <= height <= 1080 and 16 <= width <= 1920) or height % 2 or width % 2:
         raise ValueError(
-            f"bad --image-size {text!r}: height and width must be even and within 16..1080 x 16..1920, "
-            "e.g. 110x200"
+            f"bad --image-size {text!r}: height and width must be even and within 16..1080 x 16..1920, e.g. 110x200"
         )
     return height, width
 
 
-def dataset_features(image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE,
-                     label_names: Sequence[str] = ()) -> dict[str, dict]:
+def dataset_features(
+    image_size: tuple[int, int] = DEFAULT_IMAGE_SIZE, label_names: Sequence[str] = ()
+) -> dict[str, dict]:
     """Feature specs for `LeRobotDataset.create` (video shape HWC, names ending in `channels`).
 
     `latent_label` carries what its values mean in meta/info.json: `info.labels` maps each id to

@@ -56,8 +56,9 @@ def is_leftover_only(root: str | Path) -> bool:
     """A root holding no episode: what a recorder stopped before its first saved episode leaves."""
     root = Path(root)
     files = {path.relative_to(root).as_posix() for path in root.rglob("*") if path.is_file()}
-    return not has_dataset(root) and all(name.startswith((f"{STAGING}/", f"{TRASH}/")) or name == RECORDING_INFO
-                                         for name in files)
+    return not has_dataset(root) and all(
+        name.startswith((f"{STAGING}/", f"{TRASH}/")) or name == RECORDING_INFO for name in files
+    )
 
 
 def read_episode_sidecar(root: str | Path) -> list[dict[str, Any]]:
@@ -133,8 +134,9 @@ class EpisodeStore:
     """Appends episodes to a LeRobot dataset; each `save_episode` is published whole when it returns
     (its staging files are deleted in the background; `close()` waits for that)."""
 
-    def __init__(self, root: str | Path, repo_id: str, fps: int, features: dict,
-                 repairs: list[str] | None = None) -> None:
+    def __init__(
+        self, root: str | Path, repo_id: str, fps: int, features: dict, repairs: list[str] | None = None
+    ) -> None:
         self.root = Path(root)
         self.repo_id = repo_id
         self.fps = fps
@@ -170,9 +172,15 @@ class EpisodeStore:
             from torcs_recording.schema import video_encoder
 
             shutil.rmtree(self.root / STAGING, ignore_errors=True)
-            self._dataset = LeRobotDataset.create(self.repo_id, self.fps, self.features,
-                                                  root=self.root / STAGING / EPISODE, rgb_encoder=video_encoder(),
-                                                  streaming_encoding=True, encoder_queue_maxsize=ENCODER_QUEUE_FRAMES)
+            self._dataset = LeRobotDataset.create(
+                self.repo_id,
+                self.fps,
+                self.features,
+                root=self.root / STAGING / EPISODE,
+                rgb_encoder=video_encoder(),
+                streaming_encoding=True,
+                encoder_queue_maxsize=ENCODER_QUEUE_FRAMES,
+            )
         self._dataset.add_frame(frame)
 
     def save_episode(self, metadata: dict[str, Any]) -> int:
@@ -231,8 +239,15 @@ def _prepare(root: Path, metadata: dict[str, Any]) -> int:
         info, tasks, stats = load_info(root), load_tasks(root), load_stats(root)
         index, start = info.total_episodes, info.total_frames
         new_tasks = [task for task in recorded_tasks.index if task not in tasks.index]
-        tasks = pd.concat([tasks, pd.DataFrame({"task_index": range(len(tasks), len(tasks) + len(new_tasks))},
-                                               index=pd.Index(new_tasks, name="task"))])
+        tasks = pd.concat(
+            [
+                tasks,
+                pd.DataFrame(
+                    {"task_index": range(len(tasks), len(tasks) + len(new_tasks))},
+                    index=pd.Index(new_tasks, name="task"),
+                ),
+            ]
+        )
     else:  # the first episode: the dataset is the one LeRobot created
         info, tasks, stats, new_tasks = recorded, recorded_tasks, None, list(recorded_tasks.index)
         index, start = 0, 0
@@ -254,12 +269,16 @@ def _prepare(root: Path, metadata: dict[str, Any]) -> int:
         target = out / info.video_path.format(video_key=key, chunk_index=at[0], file_index=at[1])
         target.parent.mkdir(parents=True, exist_ok=True)
         os.replace(episode / recorded.video_path.format(video_key=key, chunk_index=0, file_index=0), target)
-        video_columns |= {f"videos/{key}/chunk_index": at[0], f"videos/{key}/file_index": at[1],
-                          f"videos/{key}/from_timestamp": row[f"videos/{key}/from_timestamp"],
-                          f"videos/{key}/to_timestamp": row[f"videos/{key}/to_timestamp"]}
+        video_columns |= {
+            f"videos/{key}/chunk_index": at[0],
+            f"videos/{key}/file_index": at[1],
+            f"videos/{key}/from_timestamp": row[f"videos/{key}/from_timestamp"],
+            f"videos/{key}/to_timestamp": row[f"videos/{key}/to_timestamp"],
+        }
     new_row = _episode_row(info, frames, index, start, data_at, video_columns, _kept_stats(row), task_names)
     new_row["meta/episodes/chunk_index"], new_row["meta/episodes/file_index"] = meta_at = _next_file(
-        root / "meta" / "episodes", info.chunks_size)
+        root / "meta" / "episodes", info.chunks_size
+    )
     meta_path = out / "meta" / "episodes" / f"chunk-{meta_at[0]:03d}" / f"file-{meta_at[1]:03d}.parquet"
     meta_path.parent.mkdir(parents=True, exist_ok=True)
     pq.write_table(pa.Table.from_pylist([new_row], schema=row_table.schema), meta_path)
@@ -268,8 +287,9 @@ def _prepare(root: Path, metadata: dict[str, Any]) -> int:
     stats = aggregate_stats([stats, episode_stats]) if stats is not None else episode_stats
     (out / "meta" / "stats.json").write_text(json.dumps(serialize_dict(stats), indent=4))
     sidecar = root / EPISODES_SIDECAR
-    (out / EPISODES_SIDECAR).write_text((sidecar.read_text() if sidecar.exists() else "") +
-                                        json.dumps({"episode_index": index, **metadata}) + "\n")
+    (out / EPISODES_SIDECAR).write_text(
+        (sidecar.read_text() if sidecar.exists() else "") + json.dumps({"episode_index": index, **metadata}) + "\n"
+    )
     info.total_episodes, info.total_frames, info.total_tasks = index + 1, start + len(frames), len(tasks)
     info.splits = {"train": f"0:{index + 1}"}
     (out / "meta" / "info.json").write_text(json.dumps(info.to_dict(), indent=4))
@@ -382,7 +402,9 @@ def _reconcile(root: Path) -> list[str]:
             frames = table.filter(pc.equal(table.column("episode_index"), old))
             row = rows.get(old)
             if row is not None and (row["data/chunk_index"], row["data/file_index"], row["length"]) != (
-                chunk, file, len(frames)
+                chunk,
+                file,
+                len(frames),
             ):
                 row = None  # metadata of another recording of this index: rebuild from what is here
             for key in video_keys:
@@ -396,8 +418,9 @@ def _reconcile(root: Path) -> list[str]:
                     claimed_videos.setdefault(video, old)
             found.append((old, path, frames, row))
         if not videos_ok:
-            videos = [root / info.video_path.format(video_key=key, chunk_index=chunk, file_index=file)
-                      for key in video_keys]
+            videos = [
+                root / info.video_path.format(video_key=key, chunk_index=chunk, file_index=file) for key in video_keys
+            ]
             fixes.append(_move_aside(root, path, "its video is missing or unreadable"))
             fixes += [_move_aside(root, video, "a damaged video") for video in videos if video.exists()]
             continue
@@ -418,8 +441,10 @@ def _reconcile(root: Path) -> list[str]:
             os.replace(temporary, path)
         if row is None or renumbered:
             row = _rebuilt_row(root, info, video_keys, path, frames, new, start, row)
-            fixes.append(f"rebuilt the metadata of episode {new} from {path.relative_to(root)}" +
-                         (f" (was episode {old})" if old != new else ""))
+            fixes.append(
+                f"rebuilt the metadata of episode {new} from {path.relative_to(root)}"
+                + (f" (was episode {old})" if old != new else "")
+            )
             changed = True
         kept_rows.append(row)
         start += len(frames)
@@ -445,8 +470,9 @@ def _reindex(frames, episode_index: int, start: int, task_ids: dict[int, int] | 
     return frames
 
 
-def _rebuilt_row(root: Path, info, video_keys: list[str], path: Path, frames, episode_index: int, start: int,
-                 previous: dict | None) -> dict:
+def _rebuilt_row(
+    root: Path, info, video_keys: list[str], path: Path, frames, episode_index: int, start: int, previous: dict | None
+) -> dict:
     """The meta/episodes row of an episode found in `path`: its video columns and stats from the
     `previous` row, or for a lost row from the video file beside (same chunk and file index)."""
     from lerobot.datasets.io_utils import load_tasks
@@ -458,24 +484,50 @@ def _rebuilt_row(root: Path, info, video_keys: list[str], path: Path, frames, ep
     else:
         (chunk, file), columns, known_stats = _indices(path), {}, {}
         for key in video_keys:
-            columns |= {f"videos/{key}/chunk_index": chunk, f"videos/{key}/file_index": file,
-                        f"videos/{key}/from_timestamp": 0.0, f"videos/{key}/to_timestamp": len(frames) / info.fps}
-            known_stats[key] = _video_stats(root / info.video_path.format(video_key=key, chunk_index=chunk,
-                                                                          file_index=file))
-    return _episode_row(info, frames, episode_index, start, _indices(path), columns, known_stats,
-                        {int(index): task for task, index in tasks["task_index"].items()})
+            columns |= {
+                f"videos/{key}/chunk_index": chunk,
+                f"videos/{key}/file_index": file,
+                f"videos/{key}/from_timestamp": 0.0,
+                f"videos/{key}/to_timestamp": len(frames) / info.fps,
+            }
+            known_stats[key] = _video_stats(
+                root / info.video_path.format(video_key=key, chunk_index=chunk, file_index=file)
+            )
+    return _episode_row(
+        info,
+        frames,
+        episode_index,
+        start,
+        _indices(path),
+        columns,
+        known_stats,
+        {int(index): task for task, index in tasks["task_index"].items()},
+    )
 
 
-def _episode_row(info, frames, episode_index: int, start: int, data_at: tuple[int, int], video_columns: dict,
-                 known_stats: dict, task_names: dict[int, str]) -> dict:
+def _episode_row(
+    info,
+    frames,
+    episode_index: int,
+    start: int,
+    data_at: tuple[int, int],
+    video_columns: dict,
+    known_stats: dict,
+    task_names: dict[int, str],
+) -> dict:
     """A meta/episodes row as LeRobot writes it: indices, data and video locations, per-episode stats
     (those not `known_stats` computed from the frames)."""
     import numpy as np
     from lerobot.datasets.compute_stats import compute_episode_stats
     from lerobot.utils.utils import flatten_dict
 
-    numeric = {key: feature for key, feature in info.features.items() if key not in known_stats
-               and feature["dtype"] not in ("video", "image", "string") and key in frames.column_names}
+    numeric = {
+        key: feature
+        for key, feature in info.features.items()
+        if key not in known_stats
+        and feature["dtype"] not in ("video", "image", "string")
+        and key in frames.column_names
+    }
     stats = compute_episode_stats({key: np.asarray(frames.column(key).to_pylist()) for key in numeric}, numeric)
     row = {"episode_index": episode_index,
            "tasks": [task_names[index] for index in sorted(set(frames.column("task_index").to_pylist()))],
@@ -553,8 +605,10 @@ def _renumber_sidecar(root: Path, old_indices: list[int]) -> list[str]:
     """Sidecar records follow their episodes; those of lost episodes go to damaged/."""
     records = {record["episode_index"]: record for record in read_episode_sidecar(root)}
     task = read_recording_info(root).get("task")
-    kept = [{**records.get(old, {"task": task, "recovered": True}), "episode_index": new}
-            for new, old in enumerate(old_indices)]
+    kept = [
+        {**records.get(old, {"task": task, "recovered": True}), "episode_index": new}
+        for new, old in enumerate(old_indices)
+    ]
     lost = [record for index, record in records.items() if index not in old_indices]
     if kept == list(records.values()):
         return []

@@ -47,8 +47,12 @@ STALL_SPEED_KMH = 2.0
 STALL_TIME = 1.0
 GRACE_TIME = 2.0
 # The sensor fields read every step, in one fancy-index and `tolist` (cheaper than a float() per field).
-_READ = np.array([SCR_FIELD_SLICES[name].start
-                  for name in ("angle", "distRaced", "trackPos", "speedX", "speedY", "speedZ", "damage")])
+_READ = np.array(
+    [
+        SCR_FIELD_SLICES[name].start
+        for name in ("angle", "distRaced", "trackPos", "speedX", "speedY", "speedZ", "damage")
+    ]
+)
 
 
 class TorcsEnv(gym.Env):

@@ -74,8 +74,14 @@ def make_vector_env(
 ) -> TorcsVectorEnv:
     """`num_envs` TorcsEnv(**env_kwargs) stepping together, one share per core (default): the
     caller's and those of `num_workers` worker processes."""
-    return TorcsVectorEnv(num_envs, num_workers=num_workers, step_in_caller=step_in_caller,
-                          worker_poll_s=worker_poll_s, share_frames=share_frames, **env_kwargs)
+    return TorcsVectorEnv(
+        num_envs,
+        num_workers=num_workers,
+        step_in_caller=step_in_caller,
+        worker_poll_s=worker_poll_s,
+        share_frames=share_frames,
+        **env_kwargs,
+    )
 
 
 class TorcsVectorEnv(VectorEnv):
@@ -144,8 +150,11 @@ class TorcsVectorEnv(VectorEnv):
             child.close()
             self._pipes.append(parent)
             self._processes.append(process)
-        own = (self._run_own(lambda: EnvGroup(self._own, env_kwargs, self._observations, self._frames))
-               if step_in_caller else None)
+        own = (
+            self._run_own(lambda: EnvGroup(self._own, env_kwargs, self._observations, self._frames))
+            if step_in_caller
+            else None
+        )
         self._group = own[1] if own and own[0] else None  # set first: a worker's error closes it too
         self._gather(own)  # every share built its envs (or raised)
 
@@ -289,9 +298,12 @@ class TorcsVectorEnv(VectorEnv):
         try:
             ok, payload = self._pipes[index].recv()
         except EOFError:
-            ok, payload = False, (
-                "the worker process died (killed, out of memory, or it could not start: a script "
-                "that makes a vector env needs `if __name__ == \"__main__\":`, see the worker's error above)"
+            ok, payload = (
+                False,
+                (
+                    "the worker process died (killed, out of memory, or it could not start: a script "
+                    'that makes a vector env needs `if __name__ == "__main__":`, see the worker\'s error above)'
+                ),
             )
         if ok:
             return True, payload
@@ -332,7 +344,8 @@ def _same_keys(infos: list[Any]) -> bool:
         return False
     first = infos[0]
     return all(info.keys() == first.keys() for info in infos) and all(
-        _same_keys([info[key] for info in infos]) for key, value in first.items() if isinstance(value, dict))
+        _same_keys([info[key] for info in infos]) for key, value in first.items() if isinstance(value, dict)
+    )
 
 
 def _merge_alike(infos: list[dict[str, Any]], every: np.ndarray) -> dict[str, Any]:

@@ -82,14 +82,30 @@ class TrafficTracker:
         poses = np.array([view.poses for view in fresh])  # (m, n, 4)
         fresh_times = [view.time for view in fresh]
         s, lateral, speed, self._raw = _follow_cars(
-            poses[:, :, 0], poses[:, :, 1], np.array(fresh_times, dtype=np.float64), self._hints, not follows, *start,
-            self.track.length, *self.track.arrays())
+            poses[:, :, 0],
+            poses[:, :, 1],
+            np.array(fresh_times, dtype=np.float64),
+            self._hints,
+            not follows,
+            *start,
+            self.track.length,
+            *self.track.arrays(),
+        )
         made = []
         for i, (view, time) in enumerate(zip(fresh, fresh_times)):
             speed[i, 0] = view.field("speedX") * KMH
             dims = np.asarray(view.dims, dtype=np.float64)
-            made.append(Traffic(time=time, s=s[i], lateral=lateral[i], speed=speed[i], angle=view.field("angle"),
-                                length=dims[:, 0], width=dims[:, 1]))
+            made.append(
+                Traffic(
+                    time=time,
+                    s=s[i],
+                    lateral=lateral[i],
+                    speed=speed[i],
+                    angle=view.field("angle"),
+                    length=dims[:, 0],
+                    width=dims[:, 1],
+                )
+            )
         traffic, index = [], -1
         for is_new in new:
             index += is_new

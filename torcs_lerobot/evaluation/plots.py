@@ -35,7 +35,7 @@ def plot_training_curves(rows: list[dict], out_dir: str | Path, name: str = "") 
     """Discounted return, mean distance per code and posterior accuracy per iteration (metrics.jsonl rows)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    codes = sorted({int(key[len("dist_code"):]) for r in rows for key in r if key.startswith("dist_code")})
+    codes = sorted({int(key[len("dist_code") :]) for r in rows for key in r if key.startswith("dist_code")})
     prefix = f"{name} " if name else ""
     paths = [
         _curve(rows, {"mean over paths": "return_discounted"}, "discounted return (training reward)",

@@ -28,6 +28,7 @@ FAILURE_KINDS = ("collision", "off_track", "stalled", "backwards")
 
 # -- loading and driving ----------------------------------------------------------------------------
 
+
 def load_policy(path: str | Path, device: str = "cpu", **overrides):
     """A saved policy and its processors through LeRobot's factory (any checkpoint's pretrained_model)."""
     config = PreTrainedConfig.from_pretrained(path)

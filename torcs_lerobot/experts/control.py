@@ -60,8 +60,9 @@ def rate_limit(previous: float, target: float, max_rate: float, dt: float) -> fl
     return previous + min(max(target - previous, -step), step)
 
 
-def curve_speed_limit(track: TrackGeometry, s: float, path: LateralPath, lateral_accel: float,
-                      braking: float, preview: float) -> float:
+def curve_speed_limit(
+    track: TrackGeometry, s: float, path: LateralPath, lateral_accel: float, braking: float, preview: float
+) -> float:
     """Highest speed now from which every bend of the path within `preview` m is taken at
     `lateral_accel` after braking at `braking` m/s^2."""
     ahead = np.arange(0.0, preview, 2.0)
@@ -76,8 +77,7 @@ def curve_speed_limit(track: TrackGeometry, s: float, path: LateralPath, lateral
 class SpeedController:
     """PI speed control mapped onto gentle, rate-limited throttle and brake pedals."""
 
-    def __init__(self, kp: float = 0.25, ki: float = 0.08, brake_gain: float = 0.12,
-                 pedal_rate: float = 2.5) -> None:
+    def __init__(self, kp: float = 0.25, ki: float = 0.08, brake_gain: float = 0.12, pedal_rate: float = 2.5) -> None:
         self.kp, self.ki, self.brake_gain, self.pedal_rate = kp, ki, brake_gain, pedal_rate
         self.integral = 0.0
         self.accel = 0.0

@@ -71,8 +71,9 @@ class GamepadInput:
     `joystick=None` opens no device and only reads posted events (tests, remote inputs).
     """
 
-    def __init__(self, joystick: int | None = 0, steer_axis: int = 0, throttle_axis: int = 5,
-                 brake_axis: int = 2) -> None:
+    def __init__(
+        self, joystick: int | None = 0, steer_axis: int = 0, throttle_axis: int = 5, brake_axis: int = 2
+    ) -> None:
         self.index = joystick
         self.steer_axis, self.throttle_axis, self.brake_axis = steer_axis, throttle_axis, brake_axis
         self.axes: dict[int, float] = {}
@@ -103,9 +104,16 @@ class GamepadInput:
 class HumanDriver:
     """Expert protocol for a human: the window opens on `reset`, each `act` reads the inputs."""
 
-    def __init__(self, task: str, source: KeyboardInput | GamepadInput, *, scale: int = 4, fps: float = 10.0,
-                 realtime: bool = True,
-                 event_source: Callable[[], Iterable[pygame.event.Event]] = pygame.event.get) -> None:
+    def __init__(
+        self,
+        task: str,
+        source: KeyboardInput | GamepadInput,
+        *,
+        scale: int = 4,
+        fps: float = 10.0,
+        realtime: bool = True,
+        event_source: Callable[[], Iterable[pygame.event.Event]] = pygame.event.get,
+    ) -> None:
         self.task = check_task(task)
         self.source = source
         self.scale = scale

@@ -48,8 +48,9 @@ class ScriptedExpert:
     def __init__(self, task: str) -> None:
         if check_task(task) in ("pass", "turn"):
             first, second = ("pass_left", "pass_right") if task == "pass" else ("turn_inside", "turn_outside")
-            raise ValueError(f"the scripted expert needs a side: use {first} or {second} "
-                             f"(the env's task may still be {task!r})")
+            raise ValueError(
+                f"the scripted expert needs a side: use {first} or {second} (the env's task may still be {task!r})"
+            )
         self.task = task
 
     def reset(self, scenario: Scenario, view: DrivingView) -> None:

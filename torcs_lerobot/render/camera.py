@@ -234,16 +234,45 @@ def _draw_car(
     body_top = z + 0.55 * height
     cabin_x = x - 0.1 * length * math.cos(yaw)
     cabin_y = y - 0.1 * length * math.sin(yaw)
-    draw_box(image, camera, intrinsics, x, y, yaw, 0.5 * length, 0.5 * width, z, z + 0.02, colours, SHADOW, SHADOW,
-             *args)
+    draw_box(
+        image, camera, intrinsics, x, y, yaw, 0.5 * length, 0.5 * width, z, z + 0.02, colours, SHADOW, SHADOW, *args
+    )
     # seen from below its roof line (a tall vehicle) the body hides the cabin, else the cabin sits on it
     for part in (0, 1) if camera[0, 2] >= body_top else (1, 0):
         if part == 0:
-            draw_box(image, camera, intrinsics, x, y, yaw, 0.5 * length, 0.5 * width, z + 0.15 * height, body_top,
-                     colours, body, body, *args)
+            draw_box(
+                image,
+                camera,
+                intrinsics,
+                x,
+                y,
+                yaw,
+                0.5 * length,
+                0.5 * width,
+                z + 0.15 * height,
+                body_top,
+                colours,
+                body,
+                body,
+                *args,
+            )
         else:
-            draw_box(image, camera, intrinsics, cabin_x, cabin_y, yaw, 0.25 * length, 0.43 * width, body_top,
-                     z + height, colours, GLASS, body, *args)
+            draw_box(
+                image,
+                camera,
+                intrinsics,
+                cabin_x,
+                cabin_y,
+                yaw,
+                0.25 * length,
+                0.43 * width,
+                body_top,
+                z + height,
+                colours,
+                GLASS,
+                body,
+                *args,
+            )
 
 
 @njit(cache=True)
@@ -287,8 +316,17 @@ def render_scene(
     for k in range(n_sections):
         i = sample_index[k]
         depths[k] = _cross_section(
-            camera, intrinsics, style, track_x[i], track_y[i], track_z[i], track_heading[i],
-            left_side_width[i], right_side_width[i], sections, k,
+            camera,
+            intrinsics,
+            style,
+            track_x[i],
+            track_y[i],
+            track_z[i],
+            track_heading[i],
+            left_side_width[i],
+            right_side_width[i],
+            sections,
+            k,
         )
 
     car_args = (colours, light, style, corners, face, colour, px, py)
@@ -312,8 +350,21 @@ def render_scene(
         detailed = depths[k] < style[DETAIL_DISTANCE]
         if detailed:
             _draw_periodic(
-                image, intrinsics, sections, k, CENTRE_RIGHT, CENTRE_LEFT, sample_s[k], sample_s[k + 1],
-                style[DASH_PERIOD], style[DASH_PHASE], style[DASH_LENGTH], colour, quad, px, py,
+                image,
+                intrinsics,
+                sections,
+                k,
+                CENTRE_RIGHT,
+                CENTRE_LEFT,
+                sample_s[k],
+                sample_s[k + 1],
+                style[DASH_PERIOD],
+                style[DASH_PHASE],
+                style[DASH_LENGTH],
+                colour,
+                quad,
+                px,
+                py,
             )
         band = style[BAND_LENGTH]
         for bottom, top in ((RIGHT_OUTER, RIGHT_BARRIER_TOP), (LEFT_OUTER, LEFT_BARRIER_TOP)):
@@ -322,8 +373,21 @@ def render_scene(
             if detailed:
                 shade(colours, BARRIER_BAND, 1.0, haze, haze_colour, colour)
                 _draw_periodic(
-                    image, intrinsics, sections, k, bottom, top, sample_s[k], sample_s[k + 1],
-                    2.0 * band, style[BAND_PHASE], band, colour, quad, px, py,
+                    image,
+                    intrinsics,
+                    sections,
+                    k,
+                    bottom,
+                    top,
+                    sample_s[k],
+                    sample_s[k + 1],
+                    2.0 * band,
+                    style[BAND_PHASE],
+                    band,
+                    colour,
+                    quad,
+                    px,
+                    py,
                 )
         while next_car >= 0 and cars[next_car, CAR_KEY] >= sample_distance[k]:
             _draw_car(image, camera, intrinsics, cars, next_car, *car_args)
@@ -403,9 +467,16 @@ class CameraRenderer:
         self._right_colours = palette.side_colours(track.right_side_friction)
         self._colours = np.array(
             [
-                palette.SKY_TOP, palette.SKY_HORIZON, palette.HAZE, palette.terrain_colour(track),
-                palette.road_colour(track.surface_friction), palette.LINE, *palette.BARRIER, palette.GLASS,
-                palette.SHADOW, *palette.CAR_COLOURS,
+                palette.SKY_TOP,
+                palette.SKY_HORIZON,
+                palette.HAZE,
+                palette.terrain_colour(track),
+                palette.road_colour(track.surface_friction),
+                palette.LINE,
+                *palette.BARRIER,
+                palette.GLASS,
+                palette.SHADOW,
+                *palette.CAR_COLOURS,
             ],
             dtype=np.float64,
         )
@@ -463,9 +534,24 @@ class CameraRenderer:
         cars = self._opponents(poses, dims, ego, s_ego, direction)
 
         render_scene(
-            image, self._camera, self._intrinsics, self._style, self._colours,
-            self._x, self._y, self._z, self._heading, self._left_width, self._right_width,
-            self._left_colours, self._right_colours, sample_index, sample_s, sample_distance, cars, self._sections,
+            image,
+            self._camera,
+            self._intrinsics,
+            self._style,
+            self._colours,
+            self._x,
+            self._y,
+            self._z,
+            self._heading,
+            self._left_width,
+            self._right_width,
+            self._left_colours,
+            self._right_colours,
+            sample_index,
+            sample_s,
+            sample_distance,
+            cars,
+            self._sections,
         )
         return image
 

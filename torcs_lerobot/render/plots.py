@@ -12,8 +12,9 @@ from torcs_lerobot.render import palette
 from torcs_lerobot.render.topdown import quads_between, track_outlines
 
 
-def plot_trajectories(track, trajectories: dict[str, np.ndarray], path, title: str | None = None,
-                      focus_margin: float | None = None) -> Path:
+def plot_trajectories(
+    track, trajectories: dict[str, np.ndarray], path, title: str | None = None, focus_margin: float | None = None
+) -> Path:
     """Draw the whole track (road, edges, dashed centreline) and each named (n, 2) world-xy
     trajectory to a PNG at `path`; returns the path. With `focus_margin` (m) the view is cropped to
     the trajectories plus that margin, so a 6 m lane change stays visible on a 2 km track."""
@@ -30,8 +31,11 @@ def plot_trajectories(track, trajectories: dict[str, np.ndarray], path, title: s
     figure = Figure(figsize=(8, 8), dpi=110)
     axes = figure.subplots()
     axes.set_facecolor(np.array(palette.terrain_colour(track)) / 255.0)
-    axes.add_collection(PolyCollection(road, facecolors=np.array(palette.road_colour(track.surface_friction)) / 255.0,
-                                       edgecolors="none"))
+    axes.add_collection(
+        PolyCollection(
+            road, facecolors=np.array(palette.road_colour(track.surface_friction)) / 255.0, edgecolors="none"
+        )
+    )
     for name in ("left_edge", "right_edge"):
         closed = np.vstack([lines[name], lines[name][:1]])
         axes.plot(closed[:, 0], closed[:, 1], color="white", linewidth=0.8)

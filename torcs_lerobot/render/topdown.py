@@ -89,8 +89,12 @@ class TopDownRenderer:
             visible = quads[inside[quads].any(axis=1)]
             if len(visible):
                 cv2.fillPoly(image, pixels[visible], colour, cv2.LINE_8, _SUBPIXEL_BITS)  # AA would seam quads
-        for name, colour in (("left_edge", palette.LINE), ("right_edge", palette.LINE),
-                             ("left_outer", BARRIER_LINE), ("right_outer", BARRIER_LINE)):
+        for name, colour in (
+            ("left_edge", palette.LINE),
+            ("right_edge", palette.LINE),
+            ("left_outer", BARRIER_LINE),
+            ("right_outer", BARRIER_LINE),
+        ):
             cv2.polylines(image, [pixels[self._outline[name]]], True, colour, 1, cv2.LINE_AA, _SUBPIXEL_BITS)
         if trail is not None and len(trail) > 1:
             trail_pixels = self._to_pixels(np.asarray(trail, dtype=np.float64)[:, :2], transform)
@@ -124,8 +128,11 @@ class TopDownRenderer:
         height, width = self.size
         margin = 50 << _SUBPIXEL_BITS
         x, y = pixels[:, 0], pixels[:, 1]
-        return (x > -margin) & (x < (width << _SUBPIXEL_BITS) + margin) & (y > -margin) & (
-            y < (height << _SUBPIXEL_BITS) + margin
+        return (
+            (x > -margin)
+            & (x < (width << _SUBPIXEL_BITS) + margin)
+            & (y > -margin)
+            & (y < (height << _SUBPIXEL_BITS) + margin)
         )
 
     def _draw_car(self, image: np.ndarray, pose: np.ndarray, dim: np.ndarray, transform: np.ndarray, colour) -> None:
@@ -139,9 +146,14 @@ class TopDownRenderer:
         centre = np.array([x, y])
 
         def corners(front: float, back: float) -> np.ndarray:
-            return np.array([centre + along * half_length * forward + side * half_width * left
-                             for along, side in ((front, 1), (front, -1), (back, -1), (back, 1))])
+            return np.array(
+                [
+                    centre + along * half_length * forward + side * half_width * left
+                    for along, side in ((front, 1), (front, -1), (back, -1), (back, 1))
+                ]
+            )
 
         cv2.fillConvexPoly(image, self._to_pixels(corners(1.0, -1.0), transform), colour, cv2.LINE_AA, _SUBPIXEL_BITS)
-        cv2.fillConvexPoly(image, self._to_pixels(corners(1.0, 0.6), transform), (20, 20, 20), cv2.LINE_AA,
-                           _SUBPIXEL_BITS)
+        cv2.fillConvexPoly(
+            image, self._to_pixels(corners(1.0, 0.6), transform), (20, 20, 20), cv2.LINE_AA, _SUBPIXEL_BITS
+        )

@@ -210,8 +210,10 @@ def read_state(data: bytes | str) -> Mapping[str, list[float]]:
         groups = text[1:-1].split(")(")
         if text.count("(") == len(groups) == text.count(")"):
             layout = _last_layout
-            if layout is None or len(layout.prefixes) != len(groups) or not all(
-                map(str.startswith, groups, layout.prefixes)
+            if (
+                layout is None
+                or len(layout.prefixes) != len(groups)
+                or not all(map(str.startswith, groups, layout.prefixes))
             ):
                 layout = _layout_of(groups)
             if layout is not None:

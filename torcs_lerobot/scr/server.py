@@ -262,8 +262,9 @@ class ScrServer:
             logger.log(level, "%s (further ones are only counted in ScrServer.stats[%r])", message, kind)
 
 
-def build_server(task: str, *, track: str | None, seed: int, host: str, port: int, timeout_us: int,
-                 max_steps: int | None) -> ScrServer:
+def build_server(
+    task: str, *, track: str | None, seed: int, host: str, port: int, timeout_us: int, max_steps: int | None
+) -> ScrServer:
     """A server for one task's scenario (optionally on another track); ValueError on unknown names."""
     scenario = make_scenario(task, seed)
     if track is not None:
@@ -285,8 +286,15 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     try:
-        server = build_server(args.task, track=args.track, seed=args.seed, host=args.host, port=args.port,
-                              timeout_us=args.timeout_us, max_steps=args.max_steps)
+        server = build_server(
+            args.task,
+            track=args.track,
+            seed=args.seed,
+            host=args.host,
+            port=args.port,
+            timeout_us=args.timeout_us,
+            max_steps=args.max_steps,
+        )
     except (ValueError, OSError) as error:
         parser.error(str(error))
     try:

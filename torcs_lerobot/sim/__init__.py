@@ -8,6 +8,17 @@ from torcs_lerobot.sim.sensors import SCR_FIELDS, SCR_VECTOR_NAMES, SNAKEOIL_ANG
 from torcs_lerobot.sim.simulator import Simulator
 
 __all__ = [
-    "CarControl", "CarParams", "CarSpawn", "LaneChange", "OpponentPlan", "SCR_FIELDS", "SCR_VECTOR_NAMES",
-    "SNAKEOIL_ANGLES", "Scenario", "ScrSensors", "Simulator", "StepEvents", "automatic_gear",
+    "CarControl",
+    "CarParams",
+    "CarSpawn",
+    "LaneChange",
+    "OpponentPlan",
+    "SCR_FIELDS",
+    "SCR_VECTOR_NAMES",
+    "SNAKEOIL_ANGLES",
+    "Scenario",
+    "ScrSensors",
+    "Simulator",
+    "StepEvents",
+    "automatic_gear",
 ]

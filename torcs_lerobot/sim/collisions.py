@@ -16,12 +16,12 @@ import math
 
 from numba import njit
 
-BARRIER_REBOUND = 0.5      # TORCS track loader's default surface "rebound" (no barrier surface sets one)
-BARRIER_DAMAGE = 10.0      # torcs-data surfaces.xml: "dammage" of barrier, barrier2, barrier-turn, barrier-grille
-CAR_RESTITUTION = 1.0      # simuv2 collide.cpp: e = 1.0
-CAR_DAMAGE_PER_IMPULSE = 0.1   # simuv2 collide.cpp: CAR_DAMMAGE
-FRONT_HIT_FACTOR = 1.5     # simuv2 collide.cpp: damFactor when the contact point is within 60 deg of the nose
-MAX_COLLISION_YAW_RATE = 3.0   # rad/s, simuv2 collide.cpp caps the yaw rate a car-car hit leaves
+BARRIER_REBOUND = 0.5  # TORCS track loader's default surface "rebound" (no barrier surface sets one)
+BARRIER_DAMAGE = 10.0  # torcs-data surfaces.xml: "dammage" of barrier, barrier2, barrier-turn, barrier-grille
+CAR_RESTITUTION = 1.0  # simuv2 collide.cpp: e = 1.0
+CAR_DAMAGE_PER_IMPULSE = 0.1  # simuv2 collide.cpp: CAR_DAMMAGE
+FRONT_HIT_FACTOR = 1.5  # simuv2 collide.cpp: damFactor when the contact point is within 60 deg of the nose
+MAX_COLLISION_YAW_RATE = 3.0  # rad/s, simuv2 collide.cpp caps the yaw rate a car-car hit leaves
 
 
 @njit(cache=True)
@@ -46,8 +46,9 @@ def _point_velocity(car, rx: float, ry: float) -> tuple[float, float]:
 
 
 @njit(cache=True)
-def collide_barriers(car, p, lateral: float, track_heading: float, left_limit: float, right_limit: float,
-                     damage_factor: float) -> float:
+def collide_barriers(
+    car, p, lateral: float, track_heading: float, left_limit: float, right_limit: float, damage_factor: float
+) -> float:
     """Hold every corner inside [-right_limit, left_limit] (lateral, m) and stop it moving outwards.
 
     Returns the largest speed (m/s) of a corner into a barrier this step (0 = no contact). The track
@@ -66,13 +67,13 @@ def collide_barriers(car, p, lateral: float, track_heading: float, left_limit: f
             side, depth = -1.0, -right_limit - corner_lateral
         else:
             continue
-        nx, ny = -math.sin(track_heading) * side, math.cos(track_heading) * side   # out of the track
+        nx, ny = -math.sin(track_heading) * side, math.cos(track_heading) * side  # out of the track
         car.x -= nx * depth
         car.y -= ny * depth
         lateral -= side * depth
         rx, ry = cx * cos_yaw - cy * sin_yaw, cx * sin_yaw + cy * cos_yaw
         vpx, vpy = _point_velocity(car, rx, ry)
-        v_normal = vpx * nx + vpy * ny                                            # > 0: into the barrier
+        v_normal = vpx * nx + vpy * ny  # > 0: into the barrier
         if v_normal <= 0.0:
             continue
         arm = rx * ny - ry * nx
@@ -126,7 +127,7 @@ def collide_cars(a, pa, b, pb, damage_factor: float) -> bool:
             if overlap <= 0.0:
                 return False
             if overlap < depth:
-                sign = 1.0 if (lo_b + hi_b) >= (lo_a + hi_a) else -1.0   # normal from a to b
+                sign = 1.0 if (lo_b + hi_b) >= (lo_a + hi_a) else -1.0  # normal from a to b
                 depth, nx, ny, on_a = overlap, ax * sign, ay * sign, car_index == 0
     # Contact point: the corner of one box that pokes deepest into the other.
     if on_a:
@@ -149,8 +150,11 @@ def collide_cars(a, pa, b, pb, damage_factor: float) -> bool:
         return True
     arm_a = rax * ny - ray * nx
     arm_b = rbx * ny - rby * nx
-    j = (1.0 + CAR_RESTITUTION) * closing / (1.0 / ma + 1.0 / mb + arm_a * arm_a / pa.yaw_inertia
-                                             + arm_b * arm_b / pb.yaw_inertia)
+    j = (
+        (1.0 + CAR_RESTITUTION)
+        * closing
+        / (1.0 / ma + 1.0 / mb + arm_a * arm_a / pa.yaw_inertia + arm_b * arm_b / pb.yaw_inertia)
+    )
     _apply_impulse(a, pa, rax, ray, -j * nx, -j * ny)
     _apply_impulse(b, pb, rbx, rby, j * nx, j * ny)
     a.damage += CAR_DAMAGE_PER_IMPULSE * j * damage_factor * _front_factor(a, rax, ray)

@@ -15,32 +15,56 @@ from numba import njit
 
 from torcs_lerobot.sim.params import GRAVITY
 
-CAR_STATE = np.dtype([
-    ("x", "f8"), ("y", "f8"), ("z", "f8"), ("yaw", "f8"),      # world pose (z: CG above the world origin)
-    ("vx", "f8"), ("vy", "f8"), ("yaw_rate", "f8"),             # world-frame velocity (m/s), rad/s
-    ("speed_z", "f8"),                                          # m/s, vertical speed from the track's elevation
-    ("ax", "f8"), ("ay", "f8"),                                 # car-frame acceleration of the last step (load shift)
-    ("steer", "f8"),                                            # steer angle (inner front wheel), rad (+ = left)
-    ("wheel_spin", "f8", (4,)),                                 # rad/s, FR FL RR RL
-    ("engine_rads", "f8"), ("gear", "i8"), ("shift_timer", "f8"),
-    ("fuel", "f8"), ("damage", "f8"),
-    ("s", "f8"), ("lateral", "f8"), ("hint", "i8"),             # track position (from the track's locate)
-    ("track_heading", "f8"), ("grade", "f8"), ("banking", "f8"),   # track heading, slope (dz/ds), banking (rad) at s
-    ("start_s", "f8"), ("dist_raced", "f8"),                    # progress = start_s + dist_raced (race order)
-    ("lap_start", "f8"), ("lap_start_dist", "f8"), ("last_lap_time", "f8"),   # lap clock and distance
-])
+CAR_STATE = np.dtype(
+    [
+        ("x", "f8"),
+        ("y", "f8"),
+        ("z", "f8"),
+        ("yaw", "f8"),  # world pose (z: CG above the world origin)
+        ("vx", "f8"),
+        ("vy", "f8"),
+        ("yaw_rate", "f8"),  # world-frame velocity (m/s), rad/s
+        ("speed_z", "f8"),  # m/s, vertical speed from the track's elevation
+        ("ax", "f8"),
+        ("ay", "f8"),  # car-frame acceleration of the last step (load shift)
+        ("steer", "f8"),  # steer angle (inner front wheel), rad (+ = left)
+        ("wheel_spin", "f8", (4,)),  # rad/s, FR FL RR RL
+        ("engine_rads", "f8"),
+        ("gear", "i8"),
+        ("shift_timer", "f8"),
+        ("fuel", "f8"),
+        ("damage", "f8"),
+        ("s", "f8"),
+        ("lateral", "f8"),
+        ("hint", "i8"),  # track position (from the track's locate)
+        ("track_heading", "f8"),
+        ("grade", "f8"),
+        ("banking", "f8"),  # track heading, slope (dz/ds), banking (rad) at s
+        ("start_s", "f8"),
+        ("dist_raced", "f8"),  # progress = start_s + dist_raced (race order)
+        ("lap_start", "f8"),
+        ("lap_start_dist", "f8"),
+        ("last_lap_time", "f8"),  # lap clock and distance
+    ]
+)
 
-CAR_INPUT = np.dtype([
-    ("steer", "f8"), ("accel", "f8"), ("brake", "f8"), ("clutch", "f8"), ("gear", "i8"),
-])
+CAR_INPUT = np.dtype(
+    [
+        ("steer", "f8"),
+        ("accel", "f8"),
+        ("brake", "f8"),
+        ("clutch", "f8"),
+        ("gear", "i8"),
+    ]
+)
 
-LOW_SPEED = 2.0         # m/s: slip denominators never drop below this (keeps 2 ms steps stable at rest)
-MAX_SLIP = 1.5          # simuv2 wheel.cpp: the Magic Formula's input is capped at 1.5
-SKID_FACTOR = 0.3       # simuv2 categories.cpp: force * (1 + 0.3 slip) at the "semi-pro" skill level robots get
-SHIFT_THROTTLE = 0.1    # simuv2 transmission.cpp: throttle limit while the clutch is released after a shift
-DAMAGE_DRAG = 10000.0   # simuv2 aero.cpp: drag grows by damage / 10000
-UPSHIFT_FRACTION = 0.96     # automatic gearbox: shift up at this fraction of the rev limiter
-DOWNSHIFT_FRACTION = 0.8    # ... and down when the lower gear would turn under this fraction of that
+LOW_SPEED = 2.0  # m/s: slip denominators never drop below this (keeps 2 ms steps stable at rest)
+MAX_SLIP = 1.5  # simuv2 wheel.cpp: the Magic Formula's input is capped at 1.5
+SKID_FACTOR = 0.3  # simuv2 categories.cpp: force * (1 + 0.3 slip) at the "semi-pro" skill level robots get
+SHIFT_THROTTLE = 0.1  # simuv2 transmission.cpp: throttle limit while the clutch is released after a shift
+DAMAGE_DRAG = 10000.0  # simuv2 aero.cpp: drag grows by damage / 10000
+UPSHIFT_FRACTION = 0.96  # automatic gearbox: shift up at this fraction of the rev limiter
+DOWNSHIFT_FRACTION = 0.8  # ... and down when the lower gear would turn under this fraction of that
 
 
 @njit(cache=True)
@@ -69,7 +93,7 @@ def _tire_gain(p, w: int, sx: float, sy: float, f_max: float) -> float:
     """Combined-slip force per unit slip (simuv2: F(|s|) shared along the slip vector): F = -gain * s."""
     s = math.sqrt(sx * sx + sy * sy)
     if s < 1e-9:
-        return f_max * p.mf_b[w] * p.mf_c[w]          # the curve's slope at zero slip
+        return f_max * p.mf_b[w] * p.mf_c[w]  # the curve's slope at zero slip
     capped = min(s, MAX_SLIP)
     return f_max * _magic_formula(p.mf_b[w], p.mf_c[w], p.mf_e, capped) * (1.0 + SKID_FACTOR * capped) / s
 
@@ -86,7 +110,7 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
     """Advance one car by `dt`. `friction`/`rolling` (4,): surface mu and rolling resistance per wheel."""
     mass = p.mass + car.fuel
     cos_yaw, sin_yaw = math.cos(car.yaw), math.sin(car.yaw)
-    vx = car.vx * cos_yaw + car.vy * sin_yaw                  # car frame
+    vx = car.vx * cos_yaw + car.vy * sin_yaw  # car frame
     vy = -car.vx * sin_yaw + car.vy * cos_yaw
     r = car.yaw_rate
     accel = min(max(_finite(ctl.accel, 0.0), 0.0), 1.0)
@@ -106,10 +130,10 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
         accel = min(accel, SHIFT_THROTTLE)
     else:
         transfer = 1.0 - clutch
-    gear_index = car.gear + 1                                  # r, n, 1..6
+    gear_index = car.gear + 1  # r, n, 1..6
     ratio = p.gear_ratio[gear_index] * p.final_drive
     coupled = car.gear != 0 and transfer > 0.01 and car.fuel > 0.0
-    transfer4 = transfer ** 4                                  # simuv2 engine.cpp couples the revs with transfer^4
+    transfer4 = transfer**4  # simuv2 engine.cpp couples the revs with transfer^4
 
     if car.fuel > 0.0:
         torque = engine_torque(p, car.engine_rads, accel)
@@ -138,7 +162,7 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
 
     # Wheel loads: weight normal to the banked road (more of it when the road holds the car in a turn),
     # downforce, quasi-static load transfer from the last step's tyre forces.
-    lateral_accel = car.ax * sin_rel + car.ay * cos_rel        # towards the track's left
+    lateral_accel = car.ax * sin_rel + car.ay * cos_rel  # towards the track's left
     weight_scale = max(math.cos(car.banking) - lateral_accel * math.tan(car.banking) / GRAVITY, 0.0)
     v_air = max(vx, 0.0)
     down_front = p.front_downforce * v_air * v_air
@@ -165,10 +189,10 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
         vwy = vy + r * xw
         delta = steer_fr if w == 0 else (steer_fl if w == 1 else 0.0)
         cd, sd = math.cos(delta), math.sin(delta)
-        vt = vwx * cd + vwy * sd                               # along the wheel
-        vl = -vwx * sd + vwy * cd                              # across it
+        vt = vwx * cd + vwy * sd  # along the wheel
+        vl = -vwx * sd + vwy * cd  # across it
         denom = max(math.sqrt(vwx * vwx + vwy * vwy), LOW_SPEED)
-        sy = vl / denom                                        # simuv2: sin(slip angle)
+        sy = vl / denom  # simuv2: sin(slip angle)
 
         # Wheel spin, implicit in the tyre's longitudinal force so stiff low-speed slip cannot blow up.
         omega = car.wheel_spin[w]
@@ -184,7 +208,7 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
         brake_torque = brake * p.brake_torque[w]
         direction = 1.0 if free_spin >= 0.0 else -1.0
         braked = (omega + dt / inertia * (torque_in - direction * brake_torque + gain * radius * vt / denom)) / implicit
-        omega = braked if braked * direction > 0.0 else 0.0     # the brake stops the wheel, never reverses it
+        omega = braked if braked * direction > 0.0 else 0.0  # the brake stops the wheel, never reverses it
         car.wheel_spin[w] = omega
 
         sx = (vt - omega * radius) / denom
@@ -206,7 +230,7 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
         if coupled:
             axle = 0.5 * (car.wheel_spin[2] + car.wheel_spin[3])
             rads = axle * ratio * transfer4 + free_rads * (1.0 - transfer4)
-            if rads > p.revs_max:                                # over-revving: the engine holds the wheels back
+            if rads > p.revs_max:  # over-revving: the engine holds the wheels back
                 cap = p.revs_max / abs(ratio)
                 for w in range(2, 4):
                     car.wheel_spin[w] = min(max(car.wheel_spin[w], -cap), cap)
@@ -224,7 +248,7 @@ def car_substep(car, p, ctl, friction: np.ndarray, rolling: np.ndarray, dt: floa
     car.vy += (fx_sum * sin_yaw + fy_sum * cos_yaw) / mass * dt
     speed = math.sqrt(car.vx * car.vx + car.vy * car.vy)
     if speed > 1e-9:
-        keep = max(speed - roll_sum / mass * dt, 0.0) / speed   # never reverses the motion
+        keep = max(speed - roll_sum / mass * dt, 0.0) / speed  # never reverses the motion
         car.vx *= keep
         car.vy *= keep
     car.yaw_rate += mz_sum / p.yaw_inertia * dt

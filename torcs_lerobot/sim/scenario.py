@@ -7,9 +7,9 @@ from dataclasses import dataclass, field
 
 @dataclass
 class CarSpawn:
-    s: float          # m along the track from the start line
-    lateral: float    # m from the centreline, + = left
-    speed: float      # m/s along the track heading
+    s: float  # m along the track from the start line
+    lateral: float  # m from the centreline, + = left
+    speed: float  # m/s along the track heading
 
 
 @dataclass
@@ -29,18 +29,18 @@ class LaneChange:
 @dataclass
 class OpponentPlan:
     spawn: CarSpawn
-    target_speed: float             # m/s
-    lateral: float                  # m, lane offset to keep (+ = left)
+    target_speed: float  # m/s
+    lateral: float  # m, lane offset to keep (+ = left)
     changes: list[LaneChange] = field(default_factory=list)
 
 
 @dataclass
 class Scenario:
-    track: str                      # a name for torcs_lerobot.tracks.load_track
+    track: str  # a name for torcs_lerobot.tracks.load_track
     ego: CarSpawn
     opponents: list[OpponentPlan] = field(default_factory=list)
-    max_time: float = 120.0         # s, for the env's time limit
-    fuel: float = 94.0              # l in every car at the start
-    damage_factor: float = 1.0      # scales all damage (0 = TORCS's "damage factor 0")
+    max_time: float = 120.0  # s, for the env's time limit
+    fuel: float = 94.0  # l in every car at the start
+    damage_factor: float = 1.0  # scales all damage (0 = TORCS's "damage factor 0")
     subtasks: tuple[str, ...] = ()  # what the ego is asked to do, in order (torcs_lerobot.tasks.SUBTASKS)
-    name: str = ""                  # for people and logs, e.g. "pass_left:seed=3"
+    name: str = ""  # for people and logs, e.g. "pass_left:seed=3"

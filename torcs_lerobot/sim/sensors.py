@@ -25,16 +25,52 @@ from torcs_lerobot.sim.dynamics import wrap_angle
 from torcs_lerobot.tracks import kernels as track_kernels
 
 SCR_FIELDS: tuple[tuple[str, int], ...] = (
-    ("angle", 1), ("curLapTime", 1), ("damage", 1), ("distFromStart", 1), ("distRaced", 1), ("fuel", 1),
-    ("gear", 1), ("lastLapTime", 1), ("opponents", 36), ("racePos", 1), ("rpm", 1), ("speedX", 1),
-    ("speedY", 1), ("speedZ", 1), ("track", 19), ("trackPos", 1), ("wheelSpinVel", 4), ("z", 1), ("focus", 5),
+    ("angle", 1),
+    ("curLapTime", 1),
+    ("damage", 1),
+    ("distFromStart", 1),
+    ("distRaced", 1),
+    ("fuel", 1),
+    ("gear", 1),
+    ("lastLapTime", 1),
+    ("opponents", 36),
+    ("racePos", 1),
+    ("rpm", 1),
+    ("speedX", 1),
+    ("speedY", 1),
+    ("speedZ", 1),
+    ("track", 19),
+    ("trackPos", 1),
+    ("wheelSpinVel", 4),
+    ("z", 1),
+    ("focus", 5),
 )
 SCR_VECTOR_NAMES: list[str] = [name if size == 1 else f"{name}_{i}" for name, size in SCR_FIELDS for i in range(size)]
-SCR_VECTOR_SIZE = len(SCR_VECTOR_NAMES)   # 79
+SCR_VECTOR_SIZE = len(SCR_VECTOR_NAMES)  # 79
 
-SNAKEOIL_ANGLES: tuple[float, ...] = (-45, -19, -12, -7, -4, -2.5, -1.7, -1, -.5, 0, .5, 1, 1.7, 2.5, 4, 7, 12, 19, 45)
-SENSOR_RANGE = 200.0          # m, track, opponents and focus range
-FOCUS_PERIOD = 1.0            # s between two valid focus readings
+SNAKEOIL_ANGLES: tuple[float, ...] = (
+    -45,
+    -19,
+    -12,
+    -7,
+    -4,
+    -2.5,
+    -1.7,
+    -1,
+    -0.5,
+    0,
+    0.5,
+    1,
+    1.7,
+    2.5,
+    4,
+    7,
+    12,
+    19,
+    45,
+)
+SENSOR_RANGE = 200.0  # m, track, opponents and focus range
+FOCUS_PERIOD = 1.0  # s between two valid focus readings
 MS_TO_KMH = 3.6
 
 
@@ -67,7 +103,7 @@ class _Field:
             return self
         if self.size == 1:
             return float(sensors.values[self.start])
-        return sensors.values[self.start:self.start + self.size]
+        return sensors.values[self.start : self.start + self.size]
 
 
 class ScrSensors:
@@ -104,7 +140,7 @@ class ScrSensors:
 
     def as_message_fields(self) -> dict[str, list[float]]:
         """Field name -> values, in the SCR state message's order (for the SCR codec)."""
-        return {name: self.values[OFFSET[name]:OFFSET[name] + size].tolist() for name, size in SCR_FIELDS}
+        return {name: self.values[OFFSET[name] : OFFSET[name] + size].tolist() for name, size in SCR_FIELDS}
 
     def as_vector(self) -> np.ndarray:
         """(79,) float32 in SCR_VECTOR_NAMES order."""
@@ -115,8 +151,18 @@ class ScrSensors:
 
 
 @njit(cache=True)
-def fill_ego_sensors(out, cars, params, index: int, time: float, ray_angles, focus_request: float, focus_valid: bool,
-                     track_width: float, track_arrays) -> None:
+def fill_ego_sensors(
+    out,
+    cars,
+    params,
+    index: int,
+    time: float,
+    ray_angles,
+    focus_request: float,
+    focus_valid: bool,
+    track_width: float,
+    track_arrays,
+) -> None:
     """Write car `index`'s SCR sensors into `out` (79,). `ray_angles`: rangefinder angles, rad.
     `params` is the cars' parameter array, not a record: numba types a record argument on every
     call (tens of us), an array in well under one."""
@@ -131,7 +177,7 @@ def fill_ego_sensors(out, cars, params, index: int, time: float, ray_angles, foc
     out[GEAR] = car.gear
     out[LAST_LAP_TIME] = car.last_lap_time
 
-    out[OPPONENTS:OPPONENTS + 36] = SENSOR_RANGE
+    out[OPPONENTS : OPPONENTS + 36] = SENSOR_RANGE
     ahead_of_me = 0
     for j in range(cars.shape[0]):
         if j == index:
@@ -144,7 +190,7 @@ def fill_ego_sensors(out, cars, params, index: int, time: float, ray_angles, foc
         if distance >= SENSOR_RANGE:
             continue
         relative = math.degrees(wrap_angle(car.yaw - math.atan2(dy, dx)))
-        sector = int(math.floor((180.0 + relative) / 10.0)) % 36   # exactly behind (+180) is sector 0
+        sector = int(math.floor((180.0 + relative) / 10.0)) % 36  # exactly behind (+180) is sector 0
         out[OPPONENTS + sector] = min(out[OPPONENTS + sector], distance)
     out[RACE_POS] = 1 + ahead_of_me
 
@@ -157,16 +203,17 @@ def fill_ego_sensors(out, cars, params, index: int, time: float, ray_angles, foc
     on_track = abs(track_pos) <= 1.0
     if on_track:
         rays = track_kernels.ray_distances(car.x, car.y, car.yaw - ray_angles, SENSOR_RANGE, car.hint, *track_arrays)
-        out[TRACK:TRACK + 19] = rays
+        out[TRACK : TRACK + 19] = rays
     else:
-        out[TRACK:TRACK + 19] = -1.0
+        out[TRACK : TRACK + 19] = -1.0
     for w in range(4):
         out[WHEEL_SPIN_VEL + w] = car.wheel_spin[w]
     out[Z] = car.z - track_kernels.z_at(car.s, *track_arrays)
-    out[FOCUS:FOCUS + 5] = -1.0
+    out[FOCUS : FOCUS + 5] = -1.0
     if focus_valid and on_track:
         directions = np.empty(5)
         for k in range(5):
             directions[k] = car.yaw - math.radians(focus_request + k - 2)
-        out[FOCUS:FOCUS + 5] = track_kernels.ray_distances(car.x, car.y, directions, SENSOR_RANGE, car.hint,
-                                                           *track_arrays)
+        out[FOCUS : FOCUS + 5] = track_kernels.ray_distances(
+            car.x, car.y, directions, SENSOR_RANGE, car.hint, *track_arrays
+        )

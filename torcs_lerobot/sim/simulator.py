@@ -30,7 +30,7 @@ from torcs_lerobot.sim.world import (
 )
 from torcs_lerobot.tracks import TrackGeometry, load_track
 
-MAX_SPAWN_SPEED = 100.0   # m/s; car1-trb1 tops out near 81 m/s
+MAX_SPAWN_SPEED = 100.0  # m/s; car1-trb1 tops out near 81 m/s
 POSE_FIELDS = ("x", "y", "z", "yaw")
 _POSE_WORDS = np.array([CAR_STATE.fields[name][1] // 8 for name in POSE_FIELDS])  # their 8-byte word in a record
 
@@ -42,8 +42,15 @@ class Simulator:
     no random element, so runs are bit-for-bit repeatable; `seed` is accepted for the env's API.
     """
 
-    def __init__(self, track: TrackGeometry, *, physics_dt: float = 0.002, control_dt: float = 0.02,
-                 track_sensor_angles: Sequence[float] = SNAKEOIL_ANGLES, car_params: CarParams | None = None):
+    def __init__(
+        self,
+        track: TrackGeometry,
+        *,
+        physics_dt: float = 0.002,
+        control_dt: float = 0.02,
+        track_sensor_angles: Sequence[float] = SNAKEOIL_ANGLES,
+        car_params: CarParams | None = None,
+    ):
         substeps = control_dt / physics_dt
         if physics_dt <= 0 or abs(substeps - round(substeps)) > 1e-9 or round(substeps) < 1:
             raise ValueError(f"control_dt ({control_dt}) must be a positive multiple of physics_dt ({physics_dt})")
@@ -69,9 +76,19 @@ class Simulator:
         self.track = track
         self._track_key = key
         self._track_arrays = track.arrays()
-        self._sides = np.ascontiguousarray(np.stack(
-            [track.left_side_width, track.right_side_width, track.left_side_friction, track.right_side_friction,
-             track.banking], axis=1), dtype=np.float64)
+        self._sides = np.ascontiguousarray(
+            np.stack(
+                [
+                    track.left_side_width,
+                    track.right_side_width,
+                    track.left_side_friction,
+                    track.right_side_friction,
+                    track.banking,
+                ],
+                axis=1,
+            ),
+            dtype=np.float64,
+        )
 
     def set_track_sensor_angles(self, degrees: Sequence[float]) -> None:
         """The 19 rangefinder angles of SCR(init ...), degrees clockwise from the car's axis (-90 = left)."""
@@ -112,10 +129,12 @@ class Simulator:
             for k, change in enumerate(plan.changes):
                 if change.at_s is None and change.at_time is None:
                     raise ValueError(f"opponent {i}'s LaneChange {k} needs at_s or at_time")
-                self._changes[i, k] = [np.nan if v is None else v
-                                       for v in (change.at_s, change.at_time, change.lateral, change.speed)]
-        self.car_dims = np.tile([self.car_params.length, self.car_params.width, self.car_params.height],
-                                (self.n_cars, 1))
+                self._changes[i, k] = [
+                    np.nan if v is None else v for v in (change.at_s, change.at_time, change.lateral, change.speed)
+                ]
+        self.car_dims = np.tile(
+            [self.car_params.length, self.car_params.width, self.car_params.height], (self.n_cars, 1)
+        )
         self._request_focus(None)
 
     def _spawn(self, i: int, spawn: CarSpawn, fuel: float) -> None:
@@ -124,8 +143,11 @@ class Simulator:
             raise ValueError(f"{who} CarSpawn needs a finite s and abs(speed) <= {MAX_SPAWN_SPEED} m/s, got {spawn}")
         x, y, heading = self.track.to_world(spawn.s, spawn.lateral)
         s, lateral, hint = self.track.locate(x, y)
-        if not (-self.track.width / 2 - self.track.right_side_width[hint] < spawn.lateral
-                < self.track.width / 2 + self.track.left_side_width[hint]):
+        if not (
+            -self.track.width / 2 - self.track.right_side_width[hint]
+            < spawn.lateral
+            < self.track.width / 2 + self.track.left_side_width[hint]
+        ):
             raise ValueError(f"{who} CarSpawn lateral {spawn.lateral} m is beyond the barriers at s={spawn.s}")
         car, p = self.state[i], self._params.view(np.recarray)[i]
         car.x, car.y, car.yaw, car.track_heading = x, y, heading, heading
@@ -149,17 +171,39 @@ class Simulator:
         """One control step: the ego's command for `control_dt`, traffic, physics, sensors."""
         if self.scenario is None:
             raise RuntimeError("call Simulator.reset(scenario) before step()")
-        self._inputs[0] = (control.steer, control.accel, control.brake, control.clutch,
-                           AUTO_GEAR if control.gear is None else min(max(int(control.gear), -1), 6))
-        control_step(self._state, self._params, self._inputs, self._plans, self._changes, self._sides,
-                     self.track.surface_friction, self.track.width, self.track.length, self.time,
-                     self.n_substeps, self.physics_dt, self.scenario.damage_factor, self._track_arrays,
-                     self._events)
+        self._inputs[0] = (
+            control.steer,
+            control.accel,
+            control.brake,
+            control.clutch,
+            AUTO_GEAR if control.gear is None else min(max(int(control.gear), -1), 6),
+        )
+        control_step(
+            self._state,
+            self._params,
+            self._inputs,
+            self._plans,
+            self._changes,
+            self._sides,
+            self.track.surface_friction,
+            self.track.width,
+            self.track.length,
+            self.time,
+            self.n_substeps,
+            self.physics_dt,
+            self.scenario.damage_factor,
+            self._track_arrays,
+            self._events,
+        )
         self.time += self.control_dt
         self._request_focus(control.focus)
         events = self._events
-        return StepEvents(car_collision=bool(events[EV_CAR]), wall_collision=bool(events[EV_WALL]),
-                          damage_delta=float(events[EV_DAMAGE]), off_track=bool(events[EV_OFF_TRACK]))
+        return StepEvents(
+            car_collision=bool(events[EV_CAR]),
+            wall_collision=bool(events[EV_WALL]),
+            damage_delta=float(events[EV_DAMAGE]),
+            off_track=bool(events[EV_OFF_TRACK]),
+        )
 
     def _request_focus(self, focus: int | None) -> None:
         """Decide now whether this step's focus request gets a reading (at most one per FOCUS_PERIOD,
@@ -175,8 +219,18 @@ class Simulator:
         """(79,) float64, every SCR field of the ego car now (the simulator's own buffer: do not keep it
         across steps, copy it). Computed on the first read after a step."""
         if not self._sensors_fresh and self.n_cars:
-            fill_ego_sensors(self._sensor_values, self._state, self._params, 0, self.time, self._ray_angles,
-                             self._focus_request, self._focus_valid, self.track.width, self._track_arrays)
+            fill_ego_sensors(
+                self._sensor_values,
+                self._state,
+                self._params,
+                0,
+                self.time,
+                self._ray_angles,
+                self._focus_request,
+                self._focus_valid,
+                self.track.width,
+                self._track_arrays,
+            )
             self._sensors_fresh = True
         return self._sensor_values
 

@@ -16,23 +16,29 @@ from torcs_lerobot.sim.collisions import collide_barriers, collide_cars
 from torcs_lerobot.sim.dynamics import auto_gear, car_substep, shift_to, wrap_angle
 from torcs_lerobot.tracks import kernels as track_kernels
 
-AUTO_GEAR = 99                  # CAR_INPUT.gear value asking for the automatic gearbox
-ROAD_ROLLING_RESISTANCE = 0.001   # torcs-data surfaces.xml: asphalt "rolling resistance"
-SIDE_ROLLING_RESISTANCE = 0.01    # torcs-data surfaces.xml: grass "rolling resistance"
+AUTO_GEAR = 99  # CAR_INPUT.gear value asking for the automatic gearbox
+ROAD_ROLLING_RESISTANCE = 0.001  # torcs-data surfaces.xml: asphalt "rolling resistance"
+SIDE_ROLLING_RESISTANCE = 0.01  # torcs-data surfaces.xml: grass "rolling resistance"
 
 # The traffic driver (see docs/simulator.md).
-TRAFFIC_PLAN = np.dtype([
-    ("target_speed", "f8"), ("plan_lateral", "f8"), ("lane_lateral", "f8"), ("next_change", "i8"), ("n_changes", "i8"),
-])
-LANE_CHANGE_RATE = 1.5          # m/s: how fast the driven lane offset moves to a new plan's offset
-STEER_GAIN = 1.5                # Stanley controller gain on the lateral error
-YAW_DAMPING = 0.1               # s: steering against yaw-rate error
-SPEED_GAIN = 0.5                # accelerator per m/s of speed error
-CRUISE_PEDAL = 0.2              # accelerator that roughly holds a cruising speed (feed-forward)
-BRAKE_GAIN = 0.1                # brake per m/s of excess speed
-CORNER_ACCEL = 11.0             # m/s2: lateral acceleration the driver allows itself in corners
-BRAKE_DECEL = 9.0               # m/s2: deceleration it plans with for corners ahead
-PREVIEW = (10.0, 25.0, 50.0, 80.0, 120.0)   # m ahead where it looks at the curvature
+TRAFFIC_PLAN = np.dtype(
+    [
+        ("target_speed", "f8"),
+        ("plan_lateral", "f8"),
+        ("lane_lateral", "f8"),
+        ("next_change", "i8"),
+        ("n_changes", "i8"),
+    ]
+)
+LANE_CHANGE_RATE = 1.5  # m/s: how fast the driven lane offset moves to a new plan's offset
+STEER_GAIN = 1.5  # Stanley controller gain on the lateral error
+YAW_DAMPING = 0.1  # s: steering against yaw-rate error
+SPEED_GAIN = 0.5  # accelerator per m/s of speed error
+CRUISE_PEDAL = 0.2  # accelerator that roughly holds a cruising speed (feed-forward)
+BRAKE_GAIN = 0.1  # brake per m/s of excess speed
+CORNER_ACCEL = 11.0  # m/s2: lateral acceleration the driver allows itself in corners
+BRAKE_DECEL = 9.0  # m/s2: deceleration it plans with for corners ahead
+PREVIEW = (10.0, 25.0, 50.0, 80.0, 120.0)  # m ahead where it looks at the curvature
 
 # Events of the ego car, as control_step reports them.
 EV_CAR, EV_WALL, EV_DAMAGE, EV_OFF_TRACK = 0, 1, 2, 3
@@ -61,11 +67,15 @@ def drive_opponent(car, p, plan, changes, time: float, ctl, control_dt: float, t
     cos_yaw, sin_yaw = math.cos(car.yaw), math.sin(car.yaw)
     speed = car.vx * cos_yaw + car.vy * sin_yaw
     centre_curvature = track_kernels.curvature_at(car.s, *track_arrays)
-    curvature = centre_curvature / max(1.0 - centre_curvature * plan.lane_lateral, 0.1)   # of the driven lane
+    curvature = centre_curvature / max(1.0 - centre_curvature * plan.lane_lateral, 0.1)  # of the driven lane
     angle = wrap_angle(car.track_heading - car.yaw)
     wheelbase = p.wheel_x[0] - p.wheel_x[2]
-    delta = (angle + math.atan2(STEER_GAIN * (plan.lane_lateral - car.lateral), abs(speed) + 1.0)
-             + math.atan(wheelbase * curvature) - YAW_DAMPING * (car.yaw_rate - speed * curvature))
+    delta = (
+        angle
+        + math.atan2(STEER_GAIN * (plan.lane_lateral - car.lateral), abs(speed) + 1.0)
+        + math.atan(wheelbase * curvature)
+        - YAW_DAMPING * (car.yaw_rate - speed * curvature)
+    )
     ctl.steer = min(max(delta / p.steer_lock, -1.0), 1.0)
 
     target = plan.target_speed
@@ -84,8 +94,9 @@ def drive_opponent(car, p, plan, changes, time: float, ctl, control_dt: float, t
 
 
 @njit(cache=True)
-def _wheel_surfaces(car, p, sides, surface_friction: float, half_width: float, track_arrays,
-                    friction: np.ndarray, rolling: np.ndarray) -> None:
+def _wheel_surfaces(
+    car, p, sides, surface_friction: float, half_width: float, track_arrays, friction: np.ndarray, rolling: np.ndarray
+) -> None:
     """Friction and rolling resistance under each wheel: the main surface, or the side it is on."""
     rel = car.yaw - car.track_heading
     sin_rel, cos_rel = math.sin(rel), math.cos(rel)
@@ -106,18 +117,19 @@ def static_z(p) -> float:
 
 
 @njit(cache=True)
-def _track_contact(car, p, sides, half_width: float, length: float, time: float, dt: float,
-                   damage_factor: float, track_arrays) -> float:
+def _track_contact(
+    car, p, sides, half_width: float, length: float, time: float, dt: float, damage_factor: float, track_arrays
+) -> float:
     """Locate the car, count laps and distance, hold it inside the barriers. Returns the impact speed."""
     s, lateral, hint = track_kernels.locate(car.x, car.y, car.hint, *track_arrays)
     ds = s - car.s
-    if ds < -0.5 * length:                                   # crossed the start line forwards
+    if ds < -0.5 * length:  # crossed the start line forwards
         ds += length
         if car.dist_raced + ds - car.lap_start_dist > 0.5 * length:
             car.last_lap_time = time - car.lap_start
         car.lap_start = time
         car.lap_start_dist = car.dist_raced + ds
-    elif ds > 0.5 * length:                                  # backwards
+    elif ds > 0.5 * length:  # backwards
         ds -= length
     car.dist_raced += ds
     car.s, car.lateral, car.hint = s, lateral, hint
@@ -129,17 +141,32 @@ def _track_contact(car, p, sides, half_width: float, length: float, time: float,
     z = track_kernels.z_at(s, *track_arrays) + static_z(p)
     car.speed_z = (z - car.z) / dt
     car.z = z
-    impact = collide_barriers(car, p, lateral, car.track_heading,
-                              half_width + sides[hint, 0], half_width + sides[hint, 1], damage_factor)
+    impact = collide_barriers(
+        car, p, lateral, car.track_heading, half_width + sides[hint, 0], half_width + sides[hint, 1], damage_factor
+    )
     if impact > 0.0:
         car.s, car.lateral, car.hint = track_kernels.locate(car.x, car.y, car.hint, *track_arrays)
     return impact
 
 
 @njit(cache=True)
-def control_step(cars, params, inputs, plans, changes, sides, surface_friction: float, track_width: float,
-                 length: float, time: float, n_substeps: int, dt: float, damage_factor: float,
-                 track_arrays, events) -> None:
+def control_step(
+    cars,
+    params,
+    inputs,
+    plans,
+    changes,
+    sides,
+    surface_friction: float,
+    track_width: float,
+    length: float,
+    time: float,
+    n_substeps: int,
+    dt: float,
+    damage_factor: float,
+    track_arrays,
+    events,
+) -> None:
     """Advance every car by one control step (`n_substeps` physics steps of `dt`); fill the ego's `events`.
 
     `sides` (n_samples, 5): left and right side widths, their frictions, the road's banking (rad).
@@ -154,8 +181,9 @@ def control_step(cars, params, inputs, plans, changes, sides, surface_friction: 
         car = cars[i]
         gear = inputs[i].gear
         if gear == AUTO_GEAR:
-            gear = auto_gear(params[i], car.gear, car.engine_rads,
-                             car.vx * math.cos(car.yaw) + car.vy * math.sin(car.yaw))
+            gear = auto_gear(
+                params[i], car.gear, car.engine_rads, car.vx * math.cos(car.yaw) + car.vy * math.sin(car.yaw)
+            )
         shift_to(car, params[i], gear)
 
     friction = np.empty(4)

@@ -5,6 +5,13 @@ from torcs_lerobot.tracks.geometry import TrackGeometry
 from torcs_lerobot.tracks.loading import available_tracks, load_track, parse_track_xml
 
 __all__ = [
-    "Corner", "TrackGeometry", "available_tracks", "find_corners", "load_track", "longest_straight", "next_corner",
-    "parse_track_xml", "straight_before",
+    "Corner",
+    "TrackGeometry",
+    "available_tracks",
+    "find_corners",
+    "load_track",
+    "longest_straight",
+    "next_corner",
+    "parse_track_xml",
+    "straight_before",
 ]

@@ -27,8 +27,9 @@ class Corner:
         return self.end - self.start
 
 
-def find_corners(track: TrackGeometry, min_curvature: float = 1 / 400,
-                 min_angle: float = np.radians(25)) -> list[Corner]:
+def find_corners(
+    track: TrackGeometry, min_curvature: float = 1 / 400, min_angle: float = np.radians(25)
+) -> list[Corner]:
     """Corners of a track: runs of |curvature| > `min_curvature` turning more than `min_angle`.
 
     Runs of one direction separated by less than 10 m of straighter track are merged.

@@ -45,11 +45,16 @@ class TrackGeometry:
             object.__setattr__(self, "banking", np.zeros_like(self.s))
         half = self.width / 2.0
         normal_x, normal_y = -np.sin(self.heading), np.cos(self.heading)
-        edges = (self.x + half * normal_x, self.y + half * normal_y,
-                 self.x - half * normal_x, self.y - half * normal_y)
+        edges = (self.x + half * normal_x, self.y + half * normal_y, self.x - half * normal_x, self.y - half * normal_y)
         arrays = (self.s, self.x, self.y, self.z, self.heading, self.curvature, *edges)
-        for array in (*arrays, self.left_side_width, self.right_side_width,
-                      self.left_side_friction, self.right_side_friction, self.banking):
+        for array in (
+            *arrays,
+            self.left_side_width,
+            self.right_side_width,
+            self.left_side_friction,
+            self.right_side_friction,
+            self.banking,
+        ):
             array.flags.writeable = False
         object.__setattr__(self, "_kernel_arrays", arrays)
 
@@ -117,12 +122,12 @@ class TrackGeometry:
         """Track heading minus yaw, wrapped to (-pi, pi] (SCR's `angle`)."""
         return kernels.wrap_angle(self.heading_at(s) - float(yaw))
 
-    def ray_distances(self, x: float, y: float, directions: np.ndarray, max_range: float = 200.0,
-                      hint: int = -1) -> np.ndarray:
+    def ray_distances(
+        self, x: float, y: float, directions: np.ndarray, max_range: float = 200.0, hint: int = -1
+    ) -> np.ndarray:
         """Distance along each world direction (rad) to the main-track edge, capped at max_range.
 
         All -1 when (x, y) is off the main track, like SCR's track sensor.
         """
         directions = np.ascontiguousarray(directions, dtype=np.float64)
-        return kernels.ray_distances(float(x), float(y), directions, float(max_range), int(hint),
-                                     *self._kernel_arrays)
+        return kernels.ray_distances(float(x), float(y), directions, float(max_range), int(hint), *self._kernel_arrays)

@@ -240,8 +240,9 @@ def _march(px, py, dx, dy, max_range, quad, left_x, left_y, right_x, right_y):
 
 
 @njit(cache=True)
-def ray_distances(px, py, directions, max_range, hint,
-                  s, x, y, z, heading, curvature, left_x, left_y, right_x, right_y):
+def ray_distances(
+    px, py, directions, max_range, hint, s, x, y, z, heading, curvature, left_x, left_y, right_x, right_y
+):
     """Distance along each world direction (rad) to the main-track edge, capped at max_range.
 
     -1 for every ray when the point is off the main track (as SCR's track sensor reports).
@@ -261,6 +262,7 @@ def ray_distances(px, py, directions, max_range, hint,
         else:
             break
     for r in range(directions.shape[0]):
-        out[r] = _march(px, py, math.cos(directions[r]), math.sin(directions[r]), max_range, i,
-                        left_x, left_y, right_x, right_y)
+        out[r] = _march(
+            px, py, math.cos(directions[r]), math.sin(directions[r]), max_range, i, left_x, left_y, right_x, right_y
+        )
     return out

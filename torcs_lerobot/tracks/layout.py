@@ -52,8 +52,12 @@ class Layout:
     def pose_at(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Sub-segment index and centreline (x, y, unwrapped heading) at distances from start."""
         seg = np.clip(np.searchsorted(self.start_s, s, side="right") - 1, 0, len(self.length) - 1)
-        return (seg, *advance_along_arc(self.x0[seg], self.y0[seg], self.heading0[seg],
-                                        self.curvature[seg], s - self.start_s[seg]))
+        return (
+            seg,
+            *advance_along_arc(
+                self.x0[seg], self.y0[seg], self.heading0[seg], self.curvature[seg], s - self.start_s[seg]
+            ),
+        )
 
     def end_pose(self) -> tuple[float, float, float]:
         """Centreline pose after the last sub-segment; equals the start pose when the track closes."""
@@ -220,8 +224,7 @@ class _Profile:
     def edges_at(self, t: float) -> tuple[float, float]:
         """(left, right) edge elevation at fraction t of the current segment."""
         t_sl, t_el, t_sr, t_er = self.tangents
-        return (track_spline(self.zsl, self.zel, t_sl, t_el, t),
-                track_spline(self.zsr, self.zer, t_sr, t_er, t))
+        return (track_spline(self.zsl, self.zel, t_sl, t_el, t), track_spline(self.zsr, self.zer, t_sr, t_er, t))
 
 
 class _Sides:
@@ -237,8 +240,9 @@ class _Sides:
         self.material = [_text(sec, prefix + "surface", "grass") for sec, prefix in sides]
         # "tangent" sides continue the main track's banking, "level" ones stay at the edge's height.
         self.tangent = [_text(sec, prefix + type_key, "level") == "tangent" for sec, prefix in sides]
-        self.border = [_num(sec, prefix + "width", 0.0) for sec, prefix in
-                       (fmt.border(main, side) for side in range(2))]
+        self.border = [
+            _num(sec, prefix + "width", 0.0) for sec, prefix in (fmt.border(main, side) for side in range(2))
+        ]
 
     def read(self, seg: ParamsSection) -> None:
         for side in range(2):
@@ -255,8 +259,10 @@ class _Sides:
     def widths(self, step: int, steps: int) -> tuple[list[float], list[float]]:
         """Side widths (border excluded) at the start and end of a sub-segment; linear ramps."""
         ramp = [(self.end_width[i] - self.start_width[i]) / steps for i in range(2)]
-        return ([self.start_width[i] + step * ramp[i] for i in range(2)],
-                [self.start_width[i] + (step + 1) * ramp[i] for i in range(2)])
+        return (
+            [self.start_width[i] + step * ramp[i] for i in range(2)],
+            [self.start_width[i] + (step + 1) * ramp[i] for i in range(2)],
+        )
 
 
 class _Extent:
@@ -273,8 +279,18 @@ class _Extent:
         self.z = min(self.z, *zs)
 
 
-def _turn_extent(cx: float, cy: float, radial0: float, turn_sign: float, sub_arc: float, radius: float,
-                 half: float, border: list[float], side: list[float], mirror_v3: bool):
+def _turn_extent(
+    cx: float,
+    cy: float,
+    radial0: float,
+    turn_sign: float,
+    sub_arc: float,
+    radius: float,
+    half: float,
+    border: list[float],
+    side: list[float],
+    mirror_v3: bool,
+):
     """Points TORCS tests along a turn's edges: main, border and side edges on both sides.
 
     `side` holds each side's larger width over the sub-segment, as TORCS uses.
@@ -330,30 +346,65 @@ def build_layout(root: ParamsSection, name: str) -> Layout:
             outer_start = [sides.border[i] + side_start[i] for i in range(2)]
             outer_end = [sides.border[i] + side_end[i] for i in range(2)]
             bank_slope = (z_left_end - z_right_end) / width
-            extent.add_z(z_left_end, z_right_end,  # TORCS reaches these through the sides' vertices
-                         z_right_end - sides.tangent[0] * outer_end[0] * bank_slope,
-                         z_left_end + sides.tangent[1] * outer_end[1] * bank_slope)
+            extent.add_z(
+                z_left_end,
+                z_right_end,  # TORCS reaches these through the sides' vertices
+                z_right_end - sides.tangent[0] * outer_end[0] * bank_slope,
+                z_left_end + sides.tangent[1] * outer_end[1] * bank_slope,
+            )
             radius = radii[step]
             curvature = shape.turn_sign / radius if shape.turn_sign != 0.0 else 0.0
-            rows.append((s, sub_length, curvature, x, y, alf, (z_left + z_right) / 2.0,
-                         (z_left_end + z_right_end) / 2.0, outer_start, outer_end, list(sides.friction),
-                         math.atan2(z_left - z_right, width), math.atan2(z_left_end - z_right_end, width)))
+            rows.append(
+                (
+                    s,
+                    sub_length,
+                    curvature,
+                    x,
+                    y,
+                    alf,
+                    (z_left + z_right) / 2.0,
+                    (z_left_end + z_right_end) / 2.0,
+                    outer_start,
+                    outer_end,
+                    list(sides.friction),
+                    math.atan2(z_left - z_right, width),
+                    math.atan2(z_left_end - z_right_end, width),
+                )
+            )
 
             if shape.turn_sign == 0.0:
                 x += sub_length * math.cos(alf)
                 y += sub_length * math.sin(alf)
-                offsets = np.array([-half, half, -half - sides.border[0], half + sides.border[1],
-                                    -half - outer_end[0], half + outer_end[1]])
+                offsets = np.array(
+                    [
+                        -half,
+                        half,
+                        -half - sides.border[0],
+                        half + sides.border[1],
+                        -half - outer_end[0],
+                        half + outer_end[1],
+                    ]
+                )
                 extent.add_points(x - offsets * math.sin(alf), y + offsets * math.cos(alf))
             else:
                 sub_arc = sub_length / radius
                 cx = x - shape.turn_sign * radius * math.sin(alf)  # centre, on the turn's side
                 cy = y + shape.turn_sign * radius * math.cos(alf)
                 radial0 = alf - shape.turn_sign * math.pi / 2.0  # direction centre -> start point
-                extent.add_points(*_turn_extent(
-                    cx, cy, radial0, shape.turn_sign, sub_arc, radius, half, sides.border,
-                    [max(side_start[i], side_end[i]) for i in range(2)],
-                    mirror_v3=fmt.version < 4 and shape.turn_sign < 0.0))
+                extent.add_points(
+                    *_turn_extent(
+                        cx,
+                        cy,
+                        radial0,
+                        shape.turn_sign,
+                        sub_arc,
+                        radius,
+                        half,
+                        sides.border,
+                        [max(side_start[i], side_end[i]) for i in range(2)],
+                        mirror_v3=fmt.version < 4 and shape.turn_sign < 0.0,
+                    )
+                )
                 alf += shape.turn_sign * sub_arc
                 x = cx + radius * math.cos(radial0 + shape.turn_sign * sub_arc)
                 y = cy + radius * math.sin(radial0 + shape.turn_sign * sub_arc)

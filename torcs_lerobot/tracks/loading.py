@@ -26,12 +26,13 @@ def shipped_tracks() -> list[str]:
 
 
 def torcs_tracks() -> list[str]:
-    """"<category>/<name>" of every TORCS track installed (empty without torcs-data)."""
+    """ "<category>/<name>" of every TORCS track installed (empty without torcs-data)."""
     root = torcs_tracks_dir()
     if not root.is_dir():
         return []
-    return sorted(f"{xml.parent.parent.name}/{xml.stem}" for xml in root.glob("*/*/*.xml")
-                  if xml.stem == xml.parent.name)
+    return sorted(
+        f"{xml.parent.parent.name}/{xml.stem}" for xml in root.glob("*/*/*.xml") if xml.stem == xml.parent.name
+    )
 
 
 def available_tracks() -> list[str]:
@@ -58,8 +59,10 @@ def track_path(name: str) -> Path:
         category, _, track = name.partition("/")
         root = torcs_tracks_dir()
         if not root.is_dir():
-            raise ValueError(f"TORCS track {name!r} requested but {root} does not exist: {INSTALL_HINT}, "
-                             f"or set {TORCS_DATA_ENV} to TORCS's data directory")
+            raise ValueError(
+                f"TORCS track {name!r} requested but {root} does not exist: {INSTALL_HINT}, "
+                f"or set {TORCS_DATA_ENV} to TORCS's data directory"
+            )
         path = root / category / track / f"{track}.xml"
         if path.is_file():
             return path
@@ -67,8 +70,10 @@ def track_path(name: str) -> Path:
         path = SHIPPED_DIR / f"{name}.xml"
         if path.is_file():
             return path
-    raise ValueError(f"unknown track {name!r}; available: {', '.join(available_tracks())}"
-                     + ("" if torcs_tracks() else f" (TORCS's tracks need torcs-data: {INSTALL_HINT})"))
+    raise ValueError(
+        f"unknown track {name!r}; available: {', '.join(available_tracks())}"
+        + ("" if torcs_tracks() else f" (TORCS's tracks need torcs-data: {INSTALL_HINT})")
+    )
 
 
 @functools.cache

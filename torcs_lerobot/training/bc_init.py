@@ -179,8 +179,9 @@ def first_frame_rows(episode_index: np.ndarray, frames: int) -> np.ndarray:
     return np.flatnonzero(position < frames)
 
 
-def bc_batch_rows(n: int, first: np.ndarray, batch_size: int, first_share: float,
-                  rng: np.random.Generator) -> np.ndarray:
+def bc_batch_rows(
+    n: int, first: np.ndarray, batch_size: int, first_share: float, rng: np.random.Generator
+) -> np.ndarray:
     """A BC batch of demonstration rows: `first_share` of it drawn from `first` (see
     BCInitConfig.first_frames), the rest uniformly from all `n` frames."""
     from_first = round(batch_size * first_share) if len(first) else 0

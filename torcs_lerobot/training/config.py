@@ -161,8 +161,10 @@ class TorcsTrainConfig:
         if self.loop.bc.segments < 1:
             raise ValueError(f"--loop.bc.segments={self.loop.bc.segments}: give 1 or more runs per demonstration")
         if self.loop.bc.first_frames < 0 or not 0.0 <= self.loop.bc.first_frames_share <= 1.0:
-            raise ValueError(f"--loop.bc.first_frames={self.loop.bc.first_frames} and --loop.bc.first_frames_share="
-                             f"{self.loop.bc.first_frames_share}: give frames >= 0 and a share in [0, 1]")
+            raise ValueError(
+                f"--loop.bc.first_frames={self.loop.bc.first_frames} and --loop.bc.first_frames_share="
+                f"{self.loop.bc.first_frames_share}: give frames >= 0 and a share in [0, 1]"
+            )
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)

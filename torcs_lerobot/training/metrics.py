@@ -38,8 +38,20 @@ def log_episodes(output_dir: Path, iteration: int, paths) -> None:
     """One JSON line per rollout episode: its seed, code and the behaviour the judge says it showed."""
     with (output_dir / "episodes.jsonl").open("a") as f:
         for p in paths:
-            f.write(json.dumps({"iteration": iteration, "seed": p.seed, "code": p.code, "behaviour": p.behaviour,
-                                "dist_raced": p.dist_raced, "frames": len(p), "failures": p.failures}) + "\n")
+            f.write(
+                json.dumps(
+                    {
+                        "iteration": iteration,
+                        "seed": p.seed,
+                        "code": p.code,
+                        "behaviour": p.behaviour,
+                        "dist_raced": p.dist_raced,
+                        "frames": len(p),
+                        "failures": p.failures,
+                    }
+                )
+                + "\n"
+            )
 
 
 def _plain(value):

@@ -33,8 +33,15 @@ def _make_env(env_kwargs: dict):
 
 
 def make_vector_env(
-    task: str, num_envs: int, *, backend: str = "embedded", vectorization: str = "torcs", fps: int = 10,
-    max_frames: int = 60, image_size: tuple[int, int] = (110, 200), observe_image: bool = True,
+    task: str,
+    num_envs: int,
+    *,
+    backend: str = "embedded",
+    vectorization: str = "torcs",
+    fps: int = 10,
+    max_frames: int = 60,
+    image_size: tuple[int, int] = (110, 200),
+    observe_image: bool = True,
 ) -> gym.vector.VectorEnv:
     """`num_envs` copies of the env: "torcs" (torcs_lerobot.envs.vector: a few workers holding several
     envs each, frames in shared memory), gymnasium's "async" (one process per env) or "sync". The

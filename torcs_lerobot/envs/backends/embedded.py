@@ -50,8 +50,9 @@ class EmbeddedBackend:
     def _view(self, events: StepEvents) -> DrivingView:
         """The newest view reads its sensors live from the simulator, computed only if read (`LazyView`)."""
         sim = self.simulator
-        self._last = LazyView(sim.track, lambda: sim.sensor_values().astype(np.float32), sim.car_poses(),
-                              sim.car_dims, sim.time, events)
+        self._last = LazyView(
+            sim.track, lambda: sim.sensor_values().astype(np.float32), sim.car_poses(), sim.car_dims, sim.time, events
+        )
         return self._last
 
     def _freeze_last_view(self) -> None:

@@ -125,15 +125,25 @@ class ScrBackend:
         damage_delta, self._damage = float(damage - self._damage), damage
         hit = damage_delta > 0.0
         near_car = hit and bool(sensor_vector(fields)[SCR_FIELD_SLICES["opponents"]].min() < CAR_CONTACT_RANGE)
-        return StepEvents(car_collision=near_car, wall_collision=hit and not near_car, damage_delta=damage_delta,
-                          off_track=abs(float(np.float32(track_pos))) > 1.0)
+        return StepEvents(
+            car_collision=near_car,
+            wall_collision=hit and not near_car,
+            damage_delta=damage_delta,
+            off_track=abs(float(np.float32(track_pos))) > 1.0,
+        )
 
     def _view(self, fields: Mapping[str, list[float]], events: StepEvents) -> DrivingView:
         """The sensor vector, poses and dims only if read (`LazyView`, and the client converts only
         the fields read: `codec.read_state`)."""
         track = self.track
-        view = LazyView(track, lambda: sensor_vector(fields), lambda: poses_from_fields(fields, track), None,
-                        self._elapsed(fields), events)
+        view = LazyView(
+            track,
+            lambda: sensor_vector(fields),
+            lambda: poses_from_fields(fields, track),
+            None,
+            self._elapsed(fields),
+            events,
+        )
         view.dims = lambda: self._dims_for(len(view.poses))
         return view
 

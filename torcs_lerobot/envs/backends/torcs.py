@@ -105,8 +105,9 @@ class TorcsBackend:
         except ScrError as error:
             if isinstance(error, ScrShutdown) or self.instance.pid is not None:
                 raise
-            raise TorcsError(f"TORCS on port {self.port} stopped ({error}); its last output:\n"
-                             f"{self.instance.output()}") from error
+            raise TorcsError(
+                f"TORCS on port {self.port} stopped ({error}); its last output:\n{self.instance.output()}"
+            ) from error
 
     def close(self) -> None:
         if self._scr is not None:

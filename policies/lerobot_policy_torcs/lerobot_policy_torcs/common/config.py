@@ -119,8 +119,10 @@ class VisualPolicyConfig(TorcsPolicyConfig):
             )
         unknown = [name for name in self.state_sensors if name not in SCR_VECTOR_NAMES]
         if unknown:
-            raise ValueError(f"bad --policy.state_sensors: {unknown} are not SCR variables; choose from "
-                             f"{', '.join(SCR_VECTOR_NAMES)}")
+            raise ValueError(
+                f"bad --policy.state_sensors: {unknown} are not SCR variables; choose from "
+                f"{', '.join(SCR_VECTOR_NAMES)}"
+            )
 
     def input_keys(self) -> tuple[str, ...]:
         return (*super().input_keys(), SENSORS_KEY) if self.state_sensors else super().input_keys()
