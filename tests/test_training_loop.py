@@ -4,12 +4,18 @@ console scripts: the checkpoint it writes loads in torcs-eval and in lerobot-eva
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
+from pathlib import Path
 
 import lerobot_policy_torcs  # noqa: F401  (registers the policy types and the torcs env)
 import pytest
 from _policy_fixtures import IMAGE_SIZE, pass_datasets, run_console  # noqa: F401
 
+from torcs_lerobot.evaluation.eval_cli import format_table
 from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS
+
+BIN = Path(sys.executable).parent
 
 TINY_NETS = (
     "--policy.cnn_channels=[4,4,4,4]", "--policy.trunk_channels=4", "--policy.hidden_dims=[8]",
@@ -100,6 +106,16 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
 
     report = torcs_eval(out, tmp_path, "pass", "--videos=1")
     assert set(report["per_code"]) == {"0", "1"}
+    # success first, and the distance against the scripted experts' on the same seeds
+    assert set(report["experts"]["per_task"]) == {"pass_left", "pass_right"}
+    assert report["experts"]["overall"]["episodes"] == 4 and report["experts"]["overall"]["dist_mean"] > 0
+    for summary in (report["overall"], *report["per_code"].values()):
+        assert 0.0 <= summary["success_rate"] <= 1.0
+        ratio = summary["dist_mean"] / report["experts"]["overall"]["dist_mean"]
+        assert summary["dist_vs_experts"] == pytest.approx(ratio)
+    table = format_table(report)
+    assert table.splitlines()[1].split()[:4] == ["code", "episodes", "success", "dist"]
+    assert any(line.split()[0] == "experts" for line in table.splitlines())
     assert 0.0 <= report["code_behaviour_accuracy"] <= 1.0
     assert 0.5 <= report["posterior_accuracy_expert_pairs"] <= 1.0  # best assignment of 2 codes
     assert len(list((tmp_path / "eval").glob("video_code*_seed*.mp4"))) == 2
@@ -168,13 +184,43 @@ def test_ddpg(pass_datasets, tmp_path):  # noqa: F811
     lerobot_eval(out, tmp_path)
 
 
-def test_bad_input_is_one_clear_line(tmp_path):
-    import subprocess
-    import sys
-    from pathlib import Path
+def start_up_error(script: str, *args: str) -> str:
+    """The one line a console script exits with on bad input (no traceback)."""
+    result = subprocess.run([str(BIN / script), *map(str, args)], capture_output=True, text=True, timeout=120)
+    assert result.returncode != 0
+    assert "Traceback" not in result.stderr, result.stderr[-2000:]
+    return result.stderr.strip().splitlines()[-1]
 
-    train = Path(sys.executable).parent / "torcs-train"
-    result = subprocess.run([str(train), "--policy.type=infogail", "--policy.push_to_hub=false",
-                             f"--dataset.root={tmp_path}", f"--output_dir={tmp_path / 'o'}"],
-                            capture_output=True, text=True, timeout=120)  # fmt: skip
-    assert result.returncode != 0 and "is not a LeRobot dataset" in result.stderr
+
+def test_bad_input_is_one_clear_line(tmp_path):
+    args = ("--policy.type=infogail", "--policy.push_to_hub=false", f"--output_dir={tmp_path / 'o'}")
+    assert "is not a LeRobot dataset" in start_up_error("torcs-train", *args, f"--dataset.root={tmp_path}")
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (("--env.task=pass", "--env.image_size=[110,200]"),
+         "holds 32x48 camera frames, but --env.image_size=[110,200]: pass --env.image_size=[32,48]"),
+        (("--env.task=turn", f"--env.image_size=[{IMAGE_SIZE[0]},{IMAGE_SIZE[1]}]"),
+         "holds pass_left demonstrations, but --env.task=turn: pass --env.task=pass"),
+    ],
+)  # fmt: skip
+def test_demonstrations_that_do_not_fit_are_refused_before_any_work(pass_datasets, tmp_path, extra, message):  # noqa: F811
+    out = tmp_path / "run"
+    line = start_up_error("torcs-train", *common("infogail", pass_datasets["pass_left"], out), *extra)
+    assert line.startswith("torcs-train: error: --dataset.root") and message in line
+    assert not out.exists()  # refused at start-up: no BC initialisation, nothing written
+
+
+def test_a_checkpoint_is_evaluated_on_its_own_task_family(pass_datasets, tmp_path):  # noqa: F811
+    out = tmp_path / "run"
+    run_console("torcs-train", *common("gail", pass_datasets["pass_left"], out), "--env.task=pass",
+                "--env.vectorization=sync", *TINY_NETS, *TINY_LOOP, "--loop.iterations=1")  # fmt: skip
+    line = start_up_error("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", "--task=turn",
+                          f"--output_dir={tmp_path / 'eval'}")  # fmt: skip
+    assert line == (
+        f"torcs-eval: error: --policy.path={out / 'checkpoints/last/pretrained_model'} was trained on pass, "
+        "not turn: pass --task=pass, or a checkpoint trained on turn"
+    )
+    assert not (tmp_path / "eval" / "eval.json").exists()

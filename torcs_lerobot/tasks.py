@@ -107,6 +107,11 @@ def family_of(task: str) -> str:
     return check_task(task).split("_")[0]
 
 
+def family_tasks(family: str) -> tuple[str, ...]:
+    """The stated tasks an expert drives for a family (pass: pass_left, pass_right; lap: lap)."""
+    return tuple(task for task in STATED_TASKS if family_of(task) == family_of(family))
+
+
 def family_text(task: str) -> str:
     """What a policy may be told about `task` (LeRobot's per-frame `task`): the family, never the side."""
     return FAMILY_TEXTS[family_of(task)]

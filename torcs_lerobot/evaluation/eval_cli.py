@@ -2,9 +2,13 @@
 
     torcs-eval --policy.path=OUT/checkpoints/last/pretrained_model --task=pass --episodes=100 --output_dir=EVAL
 
-Writes EVAL/eval.json (every measure, per code and overall), rollout videos per code, a top-down
-plot of one seed's rollouts per code beside the experts', and the training curves when the
-checkpoint's run folder holds metrics.jsonl; prints a table.
+Success comes first: the judge's verdict on the whole manoeuvre (a pass is done once the ego is ahead
+of the slower car and back on its line), then the distance as a fraction of the scripted experts' on
+the same seeds, and the collision and off-track rates, per code; then which behaviour each code
+showed and the posterior's accuracy on expert pairs. Writes EVAL/eval.json (every measure, per code
+and overall), rollout videos per code, a top-down plot of one seed's rollouts per code beside the
+experts', and the training curves when the checkpoint's run folder holds metrics.jsonl; prints a table.
+`--backend=torcs` (and `--camera=torcs`, TORCS's own pixels) judges the policy on stock TORCS.
 """
 
 import json
@@ -17,22 +21,26 @@ from lerobot.configs import parser
 from tqdm import tqdm
 
 from torcs_lerobot.commands import run_command
+from torcs_lerobot.envs.backends import BACKENDS
+from torcs_lerobot.envs.torcs_env import CAMERAS
 from torcs_lerobot.evaluation.plots import plot_code_trajectories, plot_training_curves
 from torcs_lerobot.evaluation.policy_eval import (
     drive_policy,
     expert_pairs,
+    expert_results,
     load_policy,
     make_eval_env,
     posterior_codes,
     summarise,
+    trained_task,
 )
 from torcs_lerobot.render import write_mp4
-from torcs_lerobot.tasks import EVAL_SEEDS, family_of, task_spec
+from torcs_lerobot.tasks import EVAL_SEEDS, check_task, family_of, family_tasks, task_spec
 from torcs_lerobot.tracks import load_track
 from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.factory import Batcher
 
-SIDES = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",)}
+LATENT_FAMILIES = ("pass", "turn", "mixed")  # the families whose experts' frames carry latent labels
 
 
 @dataclass
@@ -49,6 +57,8 @@ class TorcsEvalConfig:
     first_seed: int = EVAL_SEEDS.start
     max_frames: int = 60
     fps: int = 10
+    backend: str = "embedded"  # embedded, scr (an SCR server) or torcs (stock TORCS through our robot)
+    camera: str = "ours"  # ours, or torcs: TORCS's own pixels (--backend=torcs only)
     expert_episodes: int = 20  # per side, expert pairs on evaluation seeds for the posterior's accuracy
     videos: int = 1  # rollout videos per code
     output_dir: str = "outputs/eval"
@@ -56,6 +66,19 @@ class TorcsEvalConfig:
     def validate(self) -> range:
         if not self.policy.path or not (Path(self.policy.path) / "config.json").exists():
             raise ValueError(f"--policy.path={self.policy.path!r} is not a saved policy folder (no config.json)")
+        check_task(self.task)
+        trained = trained_task(self.policy.path)
+        if trained is not None and family_of(trained) != family_of(self.task):
+            raise ValueError(
+                f"--policy.path={self.policy.path} was trained on {family_of(trained)}, not {family_of(self.task)}: "
+                f"pass --task={family_of(trained)}, or a checkpoint trained on {family_of(self.task)}"
+            )
+        if self.backend not in BACKENDS:
+            raise ValueError(f"--backend={self.backend}: choose one of {', '.join(BACKENDS)}")
+        if self.camera not in CAMERAS or (self.camera == "torcs" and self.backend != "torcs"):
+            raise ValueError(
+                f"--camera={self.camera}: choose one of {', '.join(CAMERAS)} (torcs needs --backend=torcs)"
+            )
         seeds = range(self.first_seed, self.first_seed + max(self.episodes, self.expert_episodes))
         if seeds.start < EVAL_SEEDS.start or seeds.stop > EVAL_SEEDS.stop:
             raise ValueError(f"seeds {seeds.start}..{seeds.stop - 1} leave EVAL_SEEDS {EVAL_SEEDS}: lower --episodes")
@@ -76,7 +99,9 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
     codes = list(range(k)) if k and not causal else [-1]  # the causal encoder picks its own codes
 
     # 1. The policy on evaluation seeds, once per code.
-    env = make_eval_env(cfg.task, cfg.max_frames, image_size, cfg.fps, observe_image=image is not None)
+    family = family_of(cfg.task)
+    env = make_eval_env(cfg.task, cfg.max_frames, image_size, cfg.fps, observe_image=image is not None,
+                        backend=cfg.backend, camera=cfg.camera)  # fmt: skip
     episodes = {}
     for code in codes:
         episodes[code] = []
@@ -87,12 +112,21 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
                 write_mp4(frames, out / f"video_code{code}_seed{seed}.mp4", cfg.fps)
     env.close()
     everything = [e for runs in episodes.values() for e in runs]
-    report = {"policy": cfg.policy.path, "type": policy.config.type, "task": cfg.task,
-              "seeds": [seeds.start, seeds.start + cfg.episodes - 1], "overall": summarise(everything),
+    report = {"policy": cfg.policy.path, "type": policy.config.type, "task": cfg.task, "backend": cfg.backend,
+              "camera": cfg.camera, "seeds": [seeds.start, seeds.start + cfg.episodes - 1],
+              "overall": summarise(everything),
               "per_code": {str(c): summarise(runs) for c, runs in episodes.items()}}  # fmt: skip
 
-    # 2. Which behaviour each code produced (the judge), and code -> behaviour under the best assignment.
-    if family_of(cfg.task) in ("pass", "turn"):
+    # 2. The scripted experts on the same seeds: the distance a policy is measured against.
+    reference = {task: expert_results(task, seeds[: cfg.episodes], cfg.max_frames, cfg.fps, cfg.backend)
+                 for task in tqdm(family_tasks(family), desc="experts", unit="task")}  # fmt: skip
+    experts_all = summarise([e for runs in reference.values() for e in runs])
+    report["experts"] = {"overall": experts_all, "per_task": {t: summarise(runs) for t, runs in reference.items()}}
+    for summary in (report["overall"], *report["per_code"].values()):
+        summary["dist_vs_experts"] = summary["dist_mean"] / experts_all["dist_mean"]
+
+    # 3. Which behaviour each code produced (the judge), and code -> behaviour under the best assignment.
+    if family in ("pass", "turn"):
         for code, runs in episodes.items():
             shown = np.array([e.behaviour for e in runs])
             report["per_code"][str(code)]["behaviour_counts"] = {str(b): int((shown == b).sum()) for b in (-1, 0, 1)}
@@ -101,12 +135,11 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
                 [e.code for e in everything], [e.behaviour for e in everything], k
             )
 
-    # 3. The posterior on labelled expert pairs recorded on evaluation seeds (InfoGAIL's Table 1).
-    family = family_of(cfg.task)
+    # 4. The posterior on labelled expert pairs recorded on evaluation seeds (InfoGAIL's Table 1).
     experts = {}
-    if k and family in SIDES:
+    if k and family in LATENT_FAMILIES:
         experts = {t: expert_pairs(t, seeds[: cfg.expert_episodes], cfg.max_frames if family != "mixed" else 140,
-                                   image_size, cfg.fps) for t in SIDES[family]}  # fmt: skip
+                                   image_size, cfg.fps) for t in family_tasks(family)}  # fmt: skip
         predicted = np.concatenate([posterior_codes(policy, batch_of, p, causal) for p in experts.values()])
         labels = np.concatenate([p["labels"] for p in experts.values()])
         if family == "mixed":  # sub-task per frame: kind (pass/turn) for K < 4 codes, else the sub-task id
@@ -118,7 +151,7 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
             report["posterior_accuracy_expert_pairs"] = best_assignment_accuracy(predicted, labels, k)
         report["expert_pairs"] = int(len(labels))
 
-    # 4. Plots: one seed's rollouts per code beside the experts', and the training curves.
+    # 5. Plots: one seed's rollouts per code beside the experts', and the training curves.
     track = load_track(task_spec(cfg.task).track)
     trajectories = {f"code {c}" if c >= 0 else "policy": np.array(runs[0].trajectory) for c, runs in episodes.items()}
     for task_name, pairs in experts.items():
@@ -136,16 +169,20 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
 
 
 def format_table(report: dict) -> str:
-    """The readable summary: one line per code, then the accuracies."""
-    lines = [f"{report['type']} on {report['task']}, seeds {report['seeds'][0]}..{report['seeds'][1]}",
-             f"{'code':>6} {'episodes':>8} {'dist mean':>10} {'dist std':>9} {'return':>8} {'collision':>9} "
-             f"{'off track':>9} {'stalled':>8} {'behaviour 0/1/-1':>17}"]  # fmt: skip
-    for code, s in {**report["per_code"], "all": report["overall"]}.items():
+    """The readable summary: success first, one line per code, the experts' line, then the accuracies."""
+    lines = [f"{report['type']} on {report['task']} ({report.get('backend', 'embedded')}), "
+             f"seeds {report['seeds'][0]}..{report['seeds'][1]}",
+             f"{'code':>7} {'episodes':>8} {'success':>7} {'dist m':>7} {'vs experts':>10} {'collision':>9} "
+             f"{'off track':>9} {'stalled':>7} {'behaviour 0/1/-1':>17}"]  # fmt: skip
+    experts = report.get("experts", {}).get("overall")
+    rows = {**report["per_code"], "all": report["overall"], **({"experts": experts} if experts else {})}
+    for code, s in rows.items():
         counts = s.get("behaviour_counts", {})
         shown = "/".join(str(counts.get(b, "-")) for b in ("0", "1", "-1")) if counts else "-"
-        lines.append(f"{code:>6} {s['episodes']:>8} {s['dist_mean']:>10.1f} {s['dist_std']:>9.1f} "
-                     f"{s['return_mean']:>8.1f} {s['collision_rate']:>9.2f} {s['off_track_rate']:>9.2f} "
-                     f"{s['stalled_rate']:>8.2f} {shown:>17}")  # fmt: skip
+        versus = f"{s['dist_vs_experts']:.2f}x" if "dist_vs_experts" in s else "1.00x" if code == "experts" else "-"
+        lines.append(f"{code:>7} {s['episodes']:>8} {s['success_rate']:>7.2f} {s['dist_mean']:>7.1f} {versus:>10} "
+                     f"{s['collision_rate']:>9.2f} {s['off_track_rate']:>9.2f} {s['stalled_rate']:>7.2f} "
+                     f"{shown:>17}")  # fmt: skip
     for key in ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame"):
         if key in report:
             lines.append(f"{key.replace('_', ' ')}: {report[key]:.3f}")

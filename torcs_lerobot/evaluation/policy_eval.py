@@ -9,6 +9,7 @@ accuracy on labelled expert pairs recorded on evaluation seeds (its Table 1). Se
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.training.buffer import take
 from torcs_lerobot.training.rollout import policy_observations
+from torcs_recording.store import read_recording_info
 
 FAILURE_KINDS = ("collision", "off_track", "stalled", "backwards")
 
@@ -43,6 +45,22 @@ def load_policy(path: str | Path, device: str = "cpu", **overrides):
     return policy, preprocessor, postprocessor
 
 
+def trained_task(path: str | Path) -> str | None:
+    """The task a checkpoint learnt: the task torcs-record wrote for its demonstrations, else its
+    `--env.task` (torcs-train's train_config.json); None when its folder tells neither."""
+    config = Path(path) / "train_config.json"
+    try:
+        train_config = json.loads(config.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):  # none, or the YAML that earlier torcs-train builds wrote
+        return None
+    roots = str((train_config.get("dataset") or {}).get("root") or "")
+    recorded = [read_recording_info(root.strip()).get("task") for root in roots.split(",") if root.strip()]
+    recorded = [task for task in recorded if task]
+    if recorded:
+        return recorded[0]
+    return (train_config.get("env") or {}).get("task")
+
+
 @dataclass
 class EpisodeResult:
     seed: int
@@ -56,9 +74,21 @@ class EpisodeResult:
     trajectory: list[list[float]] = field(default_factory=list)  # ego world x, y per frame
 
 
-def make_eval_env(task: str, max_frames: int, image_size: tuple[int, int], fps: int = 10, observe_image: bool = True):
+def make_eval_env(
+    task: str,
+    max_frames: int,
+    image_size: tuple[int, int],
+    fps: int = 10,
+    observe_image: bool = True,
+    *,
+    backend: str = "embedded",
+    camera: str = "ours",
+    render_mode: str | None = "rgb_array",
+) -> gym.Env:
+    """The env a policy is judged in: `fps` decisions a second, `max_frames` of them at most."""
     return gym.make(ENV_ID, task=task, control_steps_per_step=50 // fps, image_size=tuple(image_size),
-                    episode_steps=max_frames, observe_image=observe_image)  # fmt: skip
+                    episode_steps=max_frames, observe_image=observe_image, backend=backend, camera=camera,
+                    render_mode=render_mode)  # fmt: skip
 
 
 def drive_policy(env, policy, batch_of, seed: int, code: int, video: list | None = None) -> EpisodeResult:
@@ -101,32 +131,51 @@ def summarise(episodes: list[EpisodeResult]) -> dict:
     }  # fmt: skip
 
 
-# -- expert pairs on evaluation seeds (InfoGAIL's Table 1 measure) ----------------------------------
+# -- the scripted experts on evaluation seeds: the distance reference and InfoGAIL's Table 1 pairs ----
+def drive_expert(env, expert, seed: int, pairs: dict[str, list] | None = None) -> EpisodeResult:
+    """One episode of the scripted `expert` in `env` on `seed`, judged by the env like a policy's; with
+    `pairs`, each frame's observation (under policy keys), action, label and ego x, y are appended."""
+    observation, info = env.reset(seed=int(seed))
+    expert.reset(env.unwrapped.scenario, env.unwrapped.view)
+    trajectory = [info["state"]["poses"][0, :2].tolist()]
+    total, frames, done = 0.0, 0, False
+    while not done:
+        view = env.unwrapped.view
+        control = expert.act(view)
+        action = np.array([control.steer, control.accel, control.brake], dtype=np.float32)
+        if pairs is not None:
+            pairs["observations"].append(policy_observations(observation))
+            pairs["actions"].append(action)
+            pairs["labels"].append(expert.label(view))
+            pairs["xy"].append(view.poses[0, :2].copy())
+        observation, reward, terminated, truncated, info = env.step(action)
+        total, frames, done = total + float(reward), frames + 1, terminated or truncated
+        trajectory.append(info["state"]["poses"][0, :2].tolist())
+    return EpisodeResult(int(seed), -1, float(info["dist_raced"]), total, frames, list(info["failures"]),
+                         int(info["behaviour"]), bool(info["is_success"]), trajectory)  # fmt: skip
+
+
+def expert_results(task: str, seeds, max_frames: int, fps: int = 10, backend: str = "embedded") -> list[EpisodeResult]:
+    """The scripted expert of `task` on `seeds`, without the camera: what a policy's distance is
+    measured against (the experts' distance on the same seeds) and the success it should reach."""
+    env = make_eval_env(task, max_frames, (110, 200), fps, observe_image=False, backend=backend, render_mode=None)
+    expert = make_expert("scripted", task)
+    results = [drive_expert(env, expert, seed) for seed in seeds]
+    env.close()
+    return results
+
+
 def expert_pairs(task: str, seeds, max_frames: int, image_size: tuple[int, int], fps: int = 10) -> dict:
     """Drive the scripted expert of `task` on `seeds` through the env: observations under policy keys,
     actions and the per-frame labels, each frame's episode index and the ego's world x, y."""
     env = make_eval_env(task, max_frames, image_size, fps)
     expert = make_expert("scripted", task)
-    rows: dict[str, list] = {"observations": [], "actions": [], "labels": [], "episodes": [], "xy": []}
-    for episode, seed in enumerate(seeds):
-        observation, _ = env.reset(seed=int(seed))
-        expert.reset(env.unwrapped.scenario, env.unwrapped.view)
-        done = False
-        while not done:
-            view = env.unwrapped.view
-            control = expert.act(view)
-            action = np.array([control.steer, control.accel, control.brake], dtype=np.float32)
-            rows["observations"].append(policy_observations(observation))
-            rows["actions"].append(action)
-            rows["labels"].append(expert.label(view))
-            rows["episodes"].append(episode)
-            rows["xy"].append(view.poses[0, :2].copy())
-            observation, _, terminated, truncated, _ = env.step(action)
-            done = terminated or truncated
+    rows: dict[str, list] = {"observations": [], "actions": [], "labels": [], "xy": []}
+    lengths = [drive_expert(env, expert, seed, rows).frames for seed in seeds]
     env.close()
     observations = {key: np.stack([o[key] for o in rows["observations"]]) for key in rows["observations"][0]}
     return {"observations": observations, "actions": np.stack(rows["actions"]), "labels": np.array(rows["labels"]),
-            "episodes": np.array(rows["episodes"]), "xy": np.array(rows["xy"])}  # fmt: skip
+            "episodes": np.repeat(np.arange(len(lengths)), lengths), "xy": np.array(rows["xy"])}  # fmt: skip
 
 
 @torch.no_grad()

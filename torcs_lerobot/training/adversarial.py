@@ -31,7 +31,7 @@ from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
 from torcs_lerobot.training.factory import Batcher, build_policy
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
-from torcs_lerobot.training.metrics import MetricsLog, log_episodes
+from torcs_lerobot.training.metrics import MetricsLog, PhaseTimes, log_episodes
 from torcs_lerobot.training.optim import step
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import adversarial_reward, log_posterior
@@ -71,13 +71,16 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
 
     first_seed = cfg.env.first_seed if cfg.env.first_seed is not None else max(expert.seeds, default=-1) + 1
     state = {"iteration": 0, "next_seed": first_seed, "episodes": 0, "demo_codes": None}
+    times = PhaseTimes()
     if resume_from is not None:
         state = load_loop_state(resume_from, optimizers)
         log.info("resumed from %s at iteration %d", resume_from, state["iteration"])
     elif causal and loop.bc.codes == "vae":  # Directed-InfoGAIL's VAE pre-training initialises the decoder
-        pretrain_vae(policy, expert, batch_of, loop, rng)
+        with times("bc_init"):
+            pretrain_vae(policy, expert, batch_of, loop, rng)
     else:
-        codes_found = initialise_from_demonstrations(policy, expert, batch_of, loop.bc, k, rng, causal)
+        with times("bc_init"):
+            codes_found = initialise_from_demonstrations(policy, expert, batch_of, loop.bc, k, rng, causal)
         state["demo_codes"] = None if codes_found is None else codes_found.tolist()
     # The demonstrations' inferred codes (bc_init.py) keep anchoring Q during the loop.
     demo_codes = np.asarray(state.get("demo_codes") or [], dtype=np.int64)
@@ -104,7 +107,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         # 1. Rollouts: each episode on the next training seed, with the next code.
         policy.eval()
         n_paths = loop.first_paths if iteration == 0 else loop.paths_per_iteration
-        paths = collect_paths(envs, act, n_paths, seeds, codes, k)
+        with times("rollouts"):
+            paths = collect_paths(envs, act, n_paths, seeds, codes, k)
         state["episodes"] += len(paths)
         state["next_seed"] = next_training_seed(max(path.seed for path in paths))
         buffer.add(paths)
@@ -115,37 +119,39 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         replay = buffer.sample_paths(loop.buffer_sample, rng)
         replay_obs, replay_actions, replay_latents = stack_paths(replay)
         critic_info = {}
-        for _ in range(loop.critic_steps_first if iteration == 0 else loop.critic_steps):
-            rows = rng.integers(0, len(replay_actions), size=loop.critic_batch)
-            expert_obs, expert_actions = expert.sample(loop.critic_batch, rng)
-            loss, critic_info = policy.critic_loss(
-                batch_of(expert_obs, expert_actions), batch_of(take(replay_obs, rows), replay_actions[rows])
-            )
-            step(optimizers["critic"], loss)
-            policy.clip_critic_weights()
+        with times("critic"):
+            for _ in range(loop.critic_steps_first if iteration == 0 else loop.critic_steps):
+                rows = rng.integers(0, len(replay_actions), size=loop.critic_batch)
+                expert_obs, expert_actions = expert.sample(loop.critic_batch, rng)
+                loss, critic_info = policy.critic_loss(
+                    batch_of(expert_obs, expert_actions), batch_of(take(replay_obs, rows), replay_actions[rows])
+                )
+                step(optimizers["critic"], loss)
+                policy.clip_critic_weights()
 
         # 3. Posterior: Q learns which code produced each replayed (s, a) and, anchored, which code
         #    the BC initialisation inferred for each demonstration frame (what each code means).
         posterior_loss = float("nan")
-        if k:
-            prev = previous_latents_of(replay) if causal else None  # c_{t-1}, row for row with replay_*
-            for _ in range(loop.posterior_steps):
-                rows = rng.integers(0, len(replay_actions), size=loop.posterior_batch)
-                batch = batch_of(take(replay_obs, rows), replay_actions[rows])
-                latent = torch.as_tensor(replay_latents[rows], device=device)
-                prev_latent = None if prev is None else torch.as_tensor(prev[rows], device=device)
-                loss = policy.posterior_loss(batch, batch["action"], latent, prev_latent)
-                loss = loop.posterior_rollout_weight * loss
-                if anchor:
-                    rows = rng.integers(0, len(expert), size=loop.posterior_batch)
-                    loss = loss + loop.posterior_demo_weight * demo_posterior_loss(
-                        policy, expert, batch_of, demo_codes, demo_previous, k, rows
-                    )
-                step(optimizers["posterior"], loss)
-                posterior_loss = float(loss.detach())
+        with times("posterior"):
+            if k:
+                prev = previous_latents_of(replay) if causal else None  # c_{t-1}, row for row with replay_*
+                for _ in range(loop.posterior_steps):
+                    rows = rng.integers(0, len(replay_actions), size=loop.posterior_batch)
+                    batch = batch_of(take(replay_obs, rows), replay_actions[rows])
+                    latent = torch.as_tensor(replay_latents[rows], device=device)
+                    prev_latent = None if prev is None else torch.as_tensor(prev[rows], device=device)
+                    loss = policy.posterior_loss(batch, batch["action"], latent, prev_latent)
+                    loss = loop.posterior_rollout_weight * loss
+                    if anchor:
+                        rows = rng.integers(0, len(expert), size=loop.posterior_batch)
+                        loss = loss + loop.posterior_demo_weight * demo_posterior_loss(
+                            policy, expert, batch_of, demo_codes, demo_previous, k, rows
+                        )
+                    step(optimizers["posterior"], loss)
+                    posterior_loss = float(loss.detach())
 
         # 4. Reward, baseline, advantages of the new paths.
-        with torch.no_grad():
+        with times("reward"), torch.no_grad():
             scored = [score_path(policy, batch_of, path, loop, k, causal) for path in paths]
         observations, actions, latents = stack_paths(paths)
         advantages = torch.cat([s["advantages"] for s in scored])
@@ -153,18 +159,21 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         advantages = advantages / (advantages.std() + 1e-8)  # the official code divides by the std
         batch = batch_of(observations, actions)
         latent = None if latents is None else torch.as_tensor(latents, device=device)
-        value_loss = fit_value(policy, optimizers["value"], batch, latent, returns, loop, rng)
+        with times("value"):
+            value_loss = fit_value(policy, optimizers["value"], batch, latent, returns, loop, rng)
 
         # 5. Policy: a TRPO step (or PPO epochs) on the surrogate plus the entropy bonus.
-        update_info = update_policy(policy, optimizers.get("actor"), batch, latent, advantages, loop, rng)
+        with times("policy"):
+            update_info = update_policy(policy, optimizers.get("actor"), batch, latent, advantages, loop, rng)
 
         # 6. Metrics, progress bar, checkpoint.
         row = {"iteration": iteration + 1, "minutes": (time.monotonic() - t_start) / 60, "episodes": state["episodes"],
                "env_steps": int(sum(map(len, paths))), **path_metrics(paths, scored, loop.gamma, k), **critic_info,
                "posterior_loss": posterior_loss, "value_loss": value_loss, **update_info}  # fmt: skip
         if k and not causal:
-            row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, expert, expert_probe, k)
-        metrics.write(row)
+            with times("metrics"):
+                row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, expert, expert_probe, k)
+        metrics.write(row | times.row())
         bar.set_postfix(dist=f"{row['dist_mean']:.0f}", ret=f"{row['return_discounted']:.1f}",
                         code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}",
                         w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip

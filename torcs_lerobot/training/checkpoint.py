@@ -44,7 +44,7 @@ def save_checkpoint(
     policy.save_pretrained(pretrained)
     preprocessor.save_pretrained(pretrained)
     postprocessor.save_pretrained(pretrained)
-    with open(pretrained / TRAIN_CONFIG, "w") as f:
+    with open(pretrained / TRAIN_CONFIG, "w") as f, draccus.config_type("json"):  # JSON, as lerobot-train's
         draccus.dump(cfg, f, indent=4)
     save_training_state(checkpoint_dir, step, optimizers or None)
     (checkpoint_dir / TRAINING_STATE_DIR / LOOP_STATE).write_text(json.dumps(loop_state, indent=2))

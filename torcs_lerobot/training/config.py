@@ -16,6 +16,7 @@ from pathlib import Path
 from lerobot.configs.policies import PreTrainedConfig
 
 from torcs_lerobot.tasks import check_task
+from torcs_lerobot.training.expert import check_demonstrations
 from torcs_lerobot.training.reward import RewardConfig
 from torcs_lerobot.training.trpo import TrpoConfig
 
@@ -168,3 +169,6 @@ class TorcsTrainConfig:
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)
+        if self.dataset.root:  # DDPG reads no frames: its camera size is free
+            image_size = None if self.policy.type == "ddpg" else self.env.image_size
+            check_demonstrations(self.dataset.root, self.env.task, image_size, self.env.fps)

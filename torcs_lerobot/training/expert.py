@@ -8,6 +8,7 @@ only read by evaluation (posterior accuracy).
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,8 +17,9 @@ import torch
 from lerobot.datasets.compute_stats import aggregate_stats
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
+from torcs_lerobot.tasks import family_of
 from torcs_lerobot.training.buffer import IMAGE_KEY
-from torcs_recording.store import read_episode_sidecar
+from torcs_recording.store import read_episode_sidecar, read_recording_info
 
 LABEL_KEY = "latent_label"
 OBSERVATION_KEYS = (IMAGE_KEY, "observation.state", "observation.sensors")
@@ -53,6 +55,31 @@ def parse_roots(root: str) -> list[Path]:
                 f"--dataset.root {path} is not a LeRobot dataset (no meta/info.json): record one with torcs-record"
             )
     return roots
+
+
+def check_demonstrations(root: str, task: str, image_size: tuple[int, int] | None, fps: int) -> None:
+    """Refuse, before any long work, demonstrations the run cannot learn from: another task family, or
+    another camera size (None: not checked) or frame rate than the env's. Read from each dataset's
+    meta/info.json and torcs-record's recording info, nothing decoded (a dataset from elsewhere has no
+    recorded task)."""
+    for path in parse_roots(root):
+        info = json.loads((path / "meta" / "info.json").read_text())
+        image = info["features"].get(IMAGE_KEY)
+        if image is not None and image_size is not None and tuple(image["shape"][:2]) != tuple(image_size):
+            height, width = image["shape"][:2]
+            raise ValueError(
+                f"--dataset.root {path} holds {height}x{width} camera frames, but --env.image_size="
+                f"[{image_size[0]},{image_size[1]}]: pass --env.image_size=[{height},{width}]"
+            )
+        if int(info["fps"]) != fps:
+            raise ValueError(f"--dataset.root {path} was recorded at {info['fps']} fps, but --env.fps={fps}: "
+                             f"pass --env.fps={info['fps']}")  # fmt: skip
+        recorded = read_recording_info(path).get("task")
+        if recorded is not None and family_of(recorded) != family_of(task):
+            raise ValueError(
+                f"--dataset.root {path} holds {recorded} demonstrations, but --env.task={task}: pass "
+                f"--env.task={family_of(recorded)}, or the {family_of(task)} datasets"
+            )
 
 
 def load_dataset_meta(root: str) -> tuple[object, dict]:

@@ -6,6 +6,9 @@ from __future__ import annotations
 import csv
 import json
 import math
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 
@@ -32,6 +35,28 @@ class MetricsLog:
         if not self.jsonl.exists():
             return []
         return [json.loads(line) for line in self.jsonl.read_text().splitlines() if line.strip()]
+
+
+class PhaseTimes:
+    """Wall seconds each phase of an iteration took (rollouts, critic, posterior, ...), for the metrics
+    row: where a training run's time goes (docs/training.md, "Where an iteration's time goes")."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    @contextmanager
+    def __call__(self, phase: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[phase] = self.seconds.get(phase, 0.0) + time.perf_counter() - start
+
+    def row(self) -> dict[str, float]:
+        """`seconds_<phase>` columns, and the iteration's phases cleared for the next one."""
+        row = {f"seconds_{phase}": value for phase, value in self.seconds.items()}
+        self.seconds = {}
+        return row
 
 
 def log_episodes(output_dir: Path, iteration: int, paths) -> None:
