@@ -7,9 +7,12 @@ seeds). The suite runs piecewise: `LEARNING_RUNS=infogail_pass:1,infogail_pass:2
 benchmarks.run learning` runs those (run:training seed) and merges them into results/learning.json,
 so each result is kept as it lands; `LEARNING_EVAL_ONLY=1` only evaluates runs already trained.
 
-CPU sizing (every run alike, nothing tuned on evaluation seeds): a 56x100 camera instead of the
-brief's 110x200, and small networks (CNN 16/32/32/32, trunk convs 32 instead of 256, MLP 128-64);
-the schedule is torcs-train's default (InfoGAIL's official values, scaled down: see config.py).
+Every torcs-train run is the preset of the same name (torcs_lerobot/training/presets/<name>.json), run
+as a user runs it: `torcs-train --preset=<name> --dataset.root=... --seed=... --output_dir=...`. CPU
+sizing (every run alike, nothing tuned on evaluation seeds): a 56x100 camera instead of the 110x200 of
+the recordings' default, and small networks (CNN 16/32/32/32, trunk convs 32 instead of 256, MLP
+128-64). Demonstrations: torcs-record's default of 10 per setting (20 in traffic, InfoGAIL's Table 2
+count); `LEARNING_DEMOS=40` records and trains on 40 instead (reported beside, never in place of, 10).
 """
 
 from __future__ import annotations
@@ -24,22 +27,18 @@ import sys
 import time
 from pathlib import Path
 
+from torcs_lerobot.training.presets import available_presets, preset_path
+
 ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "outputs" / "bench_learning"
 RESULTS = Path(__file__).parent / "results"
 BIN = Path(sys.executable).parent
-IMAGE = (56, 100)
-TIME_LIMIT_MIN = float(os.environ.get("LEARNING_TIME_LIMIT_MIN", 15))  # wall budget of a training run
-# Runs with their own budget: 500-frame rollouts, and turn (set when turn was still improving at 15 minutes;
-# with the range finders and first-frame BC its rollouts reach code -> behaviour 1.0 within 16 iterations).
-MINUTES = {"gail_traffic": 20.0, "infogail_traffic": 20.0, "infogail_turn": 25.0, "infogail_turn_camera": 25.0}
+IMAGE = (56, 100)  # the presets' env.image_size: demonstrations are recorded at it
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
-# Demonstrations per setting: 40 (the official InfoGAIL code has 80 per task; 10, the default of
-# torcs-record, leaves BC crashing into the car ahead), 20 in traffic (InfoGAIL's Table 2).
-DEMO_EPISODES = {"traffic": 20, "mixed": 20}
-DEFAULT_DEMO_EPISODES = 40
-# What decides the recorded demonstrations: a cached set is recorded again when any of these changed.
+# Demonstrations per setting: the mission's 10 (torcs-record's default), 20 in traffic (InfoGAIL's Table 2).
+DEFAULT_DEMO_EPISODES = int(os.environ.get("LEARNING_DEMOS", 10))
+DEMO_EPISODES = {"traffic": max(20, DEFAULT_DEMO_EPISODES)}
 DEMO_SOURCES = (
     "torcs_lerobot/experts",
     "torcs_lerobot/sim",
@@ -50,61 +49,17 @@ DEMO_SOURCES = (
     "recording/torcs_recording",
 )
 POLICY_NETS = ("--policy.cnn_channels=[16,32,32,32]", "--policy.trunk_channels=32", "--policy.hidden_dims=[128,64]")
-SMALL_NETS = (*POLICY_NETS, "--policy.critic_channels=[16,32,32]", "--policy.log_std_init=-3.0")
-BC_STEPS, BC_LR = 2000, 1e-3  # the BC initialisation of the adversarial runs, and the BC baseline
-
-
-def loop_args(paths: int = 10) -> tuple[str, ...]:
-    """The adversarial schedule: `paths` rollouts per iteration, until the run's wall budget."""
-    return ("--loop.iterations=400", f"--loop.paths_per_iteration={paths}", f"--loop.first_paths={paths}",
-            f"--loop.bc.steps={BC_STEPS}", f"--loop.bc.lr={BC_LR}",
-            "--loop.value_steps=10", "--loop.value_batch=64", "--loop.posterior_steps=20")  # fmt: skip
-
-
-LOOP = loop_args()
-# pass and turn: Q fitted to the demonstrations' inferred codes only. Fitted to the rollouts' codes as
-# well, it followed a collapse (training seed 3: both codes passed right, Q on demonstrations 0.92).
-DEMO_Q = ("--loop.posterior_rollout_weight=0",)
+BC_STEPS, BC_LR = 2000, 1e-3  # as the adversarial presets' BC initialisation
+# BC: torcs_bc through stock lerobot-train, the same network and steps as the presets' BC initialisation
 BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
-# the official code's turn reward: 1.2 + 0.2 D + log Q; codes that mean the same lane in left- and
-# right-hand corners (the mirrored k-means start, bc_init.py)
-TURN = (
-    SMALL_NETS
-    + LOOP
-    + DEMO_Q
-    + (
-        "--loop.reward.survival_bonus=1.2",
-        "--loop.reward.critic_weight=0.2",
-        "--loop.bc.kmeans=mirrored",
-        "--loop.bc.first_frames=3",
-    )
-)
-TRAFFIC = (*SMALL_NETS, *loop_args(paths=4), "--env.max_frames=500")  # 500-frame rollouts: 4 per iteration
-# run name -> (policy type, task family of the demonstrations and rollouts, extra torcs-train args)
+# run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
+# of its name (torcs_lerobot/training/presets/<name>.json; docs/training.md, "Presets", says why each
+# holds what it holds).
 RUNS = {
-    # BC: torcs_bc through stock lerobot-train, the same network and steps as the BC initialisation
     "bc_traffic": ("torcs_bc", "traffic", BC),
     "bc_mixed": ("torcs_bc", "mixed", BC),
-    "infogail_pass": ("infogail", "pass", SMALL_NETS + LOOP + DEMO_Q),
-    # Turn with the 19 track range finders in the auxiliary vector: the corner ahead, whose direction
-    # decides which lane is the inside one, lies within about 2 pixel rows of the horizon of the 56x100
-    # camera (docs/training.md). Range finders and the first-frame BC emphasis of TURN together: code ->
-    # behaviour 1.00 on 3 of 3 seeds; either alone: 0.75 (range finders, an earlier build), 0.50
-    # (first frames: infogail_turn_camera, the camera and InfoGAIL's auxiliary inputs only).
-    "infogail_turn": ("infogail", "turn", TURN + (
-        f"--policy.state_sensors=[{','.join(f'track_{i}' for i in range(19))}]",)),
-    "infogail_turn_camera": ("infogail", "turn", TURN),
-    "gail_traffic": ("gail", "traffic", TRAFFIC),
-    "infogail_traffic": ("infogail", "traffic", TRAFFIC),
-    # 4 codes for the 4 sub-tasks (pass left / right, inside / outside lane), a code per frame found by
-    # segmental k-means of the demonstrations (2 runs each: segments.py), Q anchored on them. The VAE
-    # pre-training (Directed-InfoGAIL's, --loop.bc.codes=vae) collapsed to one code for every frame
-    # (sub-task accuracy 0.353, the one-code floor).
-    "causal_infogail_mixed": ("causal_infogail", "mixed", SMALL_NETS + LOOP + DEMO_Q + (
-        "--env.max_frames=140", "--policy.latent_dim=4")),
-    "ddpg_traffic": ("ddpg", "traffic", ("--env.max_frames=500", "--ddpg.steps=200000")),
-    "ddpg_pass": ("ddpg", "pass", ("--ddpg.steps=200000", "--ddpg.log_every=2000")),
-}  # fmt: skip
+    **{name: (None, None, ()) for name in available_presets()},
+}
 TARGETS = {
     "infogail_pass": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
     "infogail_turn": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
@@ -136,14 +91,23 @@ def demo_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
+def run_spec(name: str) -> tuple[str, str, dict | tuple]:
+    """(policy type, task family, what it runs: the preset's settings or lerobot-train's args)."""
+    policy_type, family, args = RUNS[name]
+    if policy_type is not None:
+        return policy_type, family, args
+    preset = json.loads(preset_path(name).read_text())
+    return preset["policy"]["type"], preset["env"]["task"], preset
+
+
 def demonstrations(family: str) -> list[Path]:
     """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0) and again
     when the code that records them changed (demo_fingerprint, kept beside each dataset)."""
     roots, fingerprint = [], demo_fingerprint()
+    episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
     for task in DEMOS[family]:
-        root = WORK / "datasets" / task
-        episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
-        info, recorded_with = root / "meta" / "info.json", root.parent / f"{task}.fingerprint"
+        root = WORK / "datasets" / f"{task}_{episodes}"
+        info, recorded_with = root / "meta" / "info.json", root.parent / f"{root.name}.fingerprint"
         if (
             not info.exists()
             or json.loads(info.read_text())["total_episodes"] != episodes
@@ -162,7 +126,7 @@ def demonstrations(family: str) -> list[Path]:
 
 def train(name: str, seed: int, out: Path) -> float:
     """Train run `name` with training seed `seed` into `out`; returns the wall-clock minutes."""
-    policy_type, family, extra = RUNS[name]
+    policy_type, family, spec = run_spec(name)
     roots = demonstrations(family)
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
@@ -171,21 +135,17 @@ def train(name: str, seed: int, out: Path) -> float:
         _console("lerobot-train", "--policy.type=torcs_bc", "--policy.device=cpu", "--policy.push_to_hub=false",
                  f"--dataset.repo_id=local/bench_{root.name}", f"--dataset.root={root}",
                  "--dataset.video_backend=torchcodec",
-                 *extra, "--batch_size=64", "--env_eval_freq=0", "--save_freq=100000", "--num_workers=2",
+                 *spec, "--batch_size=64", "--env_eval_freq=0", "--save_freq=100000", "--num_workers=2",
                  f"--seed={seed}", f"--output_dir={out}", log=out.with_suffix(".log"))  # fmt: skip
         return (time.monotonic() - start) / 60
-    _console("torcs-train", f"--policy.type={policy_type}", "--policy.device=cpu", "--policy.push_to_hub=false",
-             f"--dataset.root={','.join(map(str, roots))}", f"--env.task={family}",
-             f"--env.image_size=[{IMAGE[0]},{IMAGE[1]}]",
-             *extra, f"--seed={seed}", f"--time_limit_min={MINUTES.get(name, TIME_LIMIT_MIN)}", "--save_freq=5",
-             f"--output_dir={out}",
-             log=out.with_suffix(".log"))  # fmt: skip
+    _console("torcs-train", f"--preset={name}", f"--dataset.root={','.join(map(str, roots))}", f"--seed={seed}",
+             f"--output_dir={out}", log=out.with_suffix(".log"))  # fmt: skip
     return (time.monotonic() - start) / 60
 
 
 def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     """torcs-eval of the run's last checkpoint; the numbers kept in learning.json."""
-    _, family, _ = RUNS[name]
+    _, family, _ = run_spec(name)
     frames = {"traffic": 500, "mixed": 140}.get(family, 60)
     eval_dir = out.parent / f"{out.name}_eval"
     _console("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", f"--task={family}",
@@ -207,6 +167,7 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     )
     return {
         "training_minutes": minutes, "iterations": last.get("iteration"),
+        "demonstrations_per_setting": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES),
         "episodes_trained": last.get("episodes"), "last_training_row": last,
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
         "per_code": {c: {k: v for k, v in s.items() if "histogram" not in k and "bin_edges" not in k}
@@ -238,7 +199,8 @@ def _record(name: str, seed: str, result: dict | None = None) -> dict:
         runs = document.setdefault("runs", {})
         if result is not None:
             run = runs.setdefault(name, {"seeds": {}})
-            run.update({"type": RUNS[name][0], "task": RUNS[name][1], "args": list(RUNS[name][2])})
+            policy_type, family, spec = run_spec(name)
+            run.update({"type": policy_type, "task": family, "preset" if isinstance(spec, dict) else "args": spec})
             run["seeds"][seed] = result
             run["targets"] = _verdicts(name, run["seeds"])
             path.write_text(json.dumps(document, indent=2, default=float))
@@ -256,6 +218,7 @@ def run() -> dict:
             shutil.rmtree(out, ignore_errors=True)
             minutes = train(name, int(seed), out)
         _record(name, seed, evaluate(name, out, minutes))  # keep each result as it lands
-    return {"runs": _record("", ""), "paper": PAPER, "image_size": list(IMAGE), "time_limit_min": TIME_LIMIT_MIN,
-            "minutes_per_run": MINUTES, "measured": "torcs-train (embedded backend, CPU), then torcs-eval on "
+    minutes = {name: run_spec(name)[2]["time_limit_min"] for name in available_presets()}
+    return {"runs": _record("", ""), "paper": PAPER, "image_size": list(IMAGE), "minutes_per_run": minutes,
+            "measured": "torcs-train (embedded backend, CPU), then torcs-eval on "
             "EVAL_SEEDS from 10000, 100 episodes per code"}  # fmt: skip

@@ -63,7 +63,7 @@ def _gaussian_problem(seed: int = 0):
 def test_trpo_step_improves_within_max_kl(max_kl):
     params, surrogate, kl = _gaussian_problem()
     before = float(surrogate().detach())
-    stats = trpo_step(params, surrogate, kl, TrpoConfig(max_kl=max_kl))
+    stats = trpo_step(params, lambda: (surrogate(), kl()), TrpoConfig(max_kl=max_kl))
     assert stats.accepted
     assert float(kl()) <= max_kl
     assert float(kl()) > 0.2 * max_kl  # the step uses the trust region, it is not a timid one
@@ -79,7 +79,7 @@ def test_trpo_step_rejects_and_restores_when_nothing_improves():
     def bowl():
         return params[0].sum() - 1e9 * (params[0] ** 2).sum()
 
-    stats = trpo_step(params, bowl, kl, TrpoConfig())
+    stats = trpo_step(params, lambda: (bowl(), kl()), TrpoConfig())
     assert not stats.accepted
     assert all(torch.equal(p, s) for p, s in zip(params, start))
 

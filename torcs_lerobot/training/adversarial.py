@@ -23,7 +23,12 @@ from torch.distributions import kl_divergence
 from tqdm import tqdm
 
 from torcs_lerobot.training.assignment import best_assignment_accuracy
-from torcs_lerobot.training.bc_init import demo_posterior_loss, initialise_from_demonstrations, previous_demo_latents
+from torcs_lerobot.training.bc_init import (
+    demo_imitation_batch,
+    demo_posterior_loss,
+    initialise_from_demonstrations,
+    previous_demo_latents,
+)
 from torcs_lerobot.training.buffer import Path as RolloutPath
 from torcs_lerobot.training.buffer import PathBuffer, stack_paths, take
 from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
@@ -162,9 +167,13 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         with times("value"):
             value_loss = fit_value(policy, optimizers["value"], batch, latent, returns, loop, rng)
 
-        # 5. Policy: a TRPO step (or PPO epochs) on the surrogate plus the entropy bonus.
+        # 5. Policy: a TRPO step (or PPO epochs) on the surrogate plus the entropy bonus, minus the BC
+        #    error on demonstration frames when --loop.bc_weight > 0.
         with times("policy"):
-            update_info = update_policy(policy, optimizers.get("actor"), batch, latent, advantages, loop, rng)
+            rows = rng.integers(0, len(expert), size=loop.bc_batch)
+            imitation = demo_imitation_batch(policy, expert, batch_of, demo_codes, k, rows) if loop.bc_weight else None
+            update_info = update_policy(policy, optimizers.get("actor"), batch, latent, advantages, loop, rng,
+                                        imitation)  # fmt: skip
 
         # 6. Metrics, progress bar, checkpoint.
         row = {"iteration": iteration + 1, "minutes": (time.monotonic() - t_start) / 60, "episodes": state["episodes"],
@@ -174,7 +183,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
             with times("metrics"):
                 row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, expert, expert_probe, k)
         metrics.write(row | times.row())
-        bar.set_postfix(dist=f"{row['dist_mean']:.0f}", ret=f"{row['return_discounted']:.1f}",
+        bar.set_postfix(success=f"{row['success_rate']:.2f}", dist=f"{row['dist_mean']:.0f}",
+                        ret=f"{row['return_discounted']:.1f}",
                         code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}",
                         w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip
         state["iteration"] = iteration + 1
@@ -263,23 +273,32 @@ def fit_value(policy, optimizer, batch, latent, returns, loop, rng) -> float:
     return float(loss.detach())
 
 
-def update_policy(policy, optimizer, batch, latent, advantages, loop, rng) -> dict:
-    """TRPO (the official code's update) or PPO on the surrogate E[ratio * A] + entropy_coef * H."""
+def update_policy(policy, optimizer, batch, latent, advantages, loop, rng, imitation=None) -> dict:
+    """TRPO (the official code's update) or PPO on the surrogate E[ratio * A] + entropy_coef * H, minus
+    bc_weight x the BC error on `imitation` (a demonstration batch and its codes) when given."""
     action = batch["action"]
     with torch.no_grad():
         old = policy.action_distribution(batch, latent)
         old_log_prob = old.log_prob(action)
 
-    def mean_kl() -> torch.Tensor:
-        return kl_divergence(old, policy.action_distribution(batch, latent)).mean()
+    def bc_penalty() -> torch.Tensor:
+        return loop.bc_weight * policy.imitation_error(*imitation).mean() if imitation is not None else 0.0
 
+    info = {}
+    if imitation is not None:
+        with torch.no_grad():
+            info["bc_error_demos"] = float(policy.imitation_error(*imitation).mean())
     if loop.update == "ppo":
-        info = ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng)
-        return info | {"kl": float(mean_kl().detach())}
+        info |= ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng, bc_penalty)
+        with torch.no_grad():
+            return info | {"kl": float(kl_divergence(old, policy.action_distribution(batch, latent)).mean())}
 
-    def surrogate() -> torch.Tensor:
-        ratio = torch.exp(policy.log_prob(batch, latent, action) - old_log_prob)
-        return (ratio * advantages).mean() + loop.entropy_coef * policy.entropy(batch, latent).mean()
+    def objective() -> tuple[torch.Tensor, torch.Tensor]:
+        """(surrogate, mean KL to the old policy) from one forward pass of the actor."""
+        current = policy.action_distribution(batch, latent)
+        ratio = torch.exp(current.log_prob(action) - old_log_prob)
+        surrogate = (ratio * advantages).mean() + loop.entropy_coef * current.entropy().mean() - bc_penalty()
+        return surrogate, kl_divergence(old, current).mean()
 
     # The Fisher-vector products run on a subsample of the steps (the line search checks them all).
     size = max(1, int(loop.fisher_fraction * len(action)))
@@ -292,11 +311,11 @@ def update_policy(policy, optimizer, batch, latent, advantages, loop, rng) -> di
     def fisher_kl() -> torch.Tensor:
         return kl_divergence(fisher_old, policy.action_distribution(fisher_batch, fisher_latent)).mean()
 
-    update = trpo_step(policy.actor_parameters(), surrogate, mean_kl, loop.trpo, fisher_kl)
-    return {"trpo_accepted": update.accepted, "trpo_step": update.step_fraction, "kl": update.kl}
+    update = trpo_step(policy.actor_parameters(), objective, loop.trpo, fisher_kl)
+    return info | {"trpo_accepted": update.accepted, "trpo_step": update.step_fraction, "kl": update.kl}
 
 
-def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng) -> dict:
+def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng, bc_penalty) -> dict:
     """PPO epochs over shuffled minibatches of this iteration's steps."""
     n, loss = len(action), torch.tensor(float("nan"))
     for _ in range(loop.ppo_epochs):
@@ -305,15 +324,17 @@ def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantage
             sub_latent = None if latent is None else latent[rows]
             log_prob = policy.log_prob(sub, sub_latent, action[rows])
             loss = ppo_loss(log_prob, old_log_prob[rows], advantages[rows], loop.ppo_clip)
-            loss = loss - loop.entropy_coef * policy.entropy(sub, sub_latent).mean()
+            loss = loss - loop.entropy_coef * policy.entropy(sub, sub_latent).mean() + bc_penalty()
             step(optimizer, loss)
     return {"ppo_loss": float(loss.detach())}
 
 
 def path_metrics(paths, scored, gamma: float, k: int) -> dict:
-    """Distance, returns, failure rates, and per code: distance and the behaviour shown."""
+    """Success (the judge's, on the whole task), distance, returns, failure rates, and per code:
+    success, distance and the behaviour shown."""
     dist = np.array([p.dist_raced for p in paths])
     row = {
+        "success_rate": float(np.mean([p.is_success for p in paths])),
         "dist_mean": float(dist.mean()), "dist_std": float(dist.std()),
         "length_mean": float(np.mean([len(p) for p in paths])),
         "return_discounted": float(np.mean([discounted_sum(s["terms"].total, gamma) for s in scored])),
@@ -326,6 +347,7 @@ def path_metrics(paths, scored, gamma: float, k: int) -> dict:
     for code in range(k if coded else 0):
         mine = [p for p in coded if p.code == code]
         row[f"dist_code{code}"] = float(np.mean([p.dist_raced for p in mine])) if mine else float("nan")
+        row[f"success_code{code}"] = float(np.mean([p.is_success for p in mine])) if mine else float("nan")
         for behaviour in range(k):
             shown = [p.behaviour == behaviour for p in mine]
             row[f"code{code}_behaviour{behaviour}"] = float(np.mean(shown)) if mine else float("nan")

@@ -207,6 +207,18 @@ def demo_posterior_loss(policy, expert: ExpertData, batch_of: Batcher, frame_cod
     return policy.posterior_loss(batch, batch["action"], latent, prev_latent)
 
 
+def demo_imitation_batch(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, k: int,
+                         rows: np.ndarray) -> tuple[dict[str, torch.Tensor], torch.Tensor | None]:  # fmt: skip
+    """The demonstration frames `rows` as a BC batch: each with its inferred code (random codes when
+    none were inferred, as the official BC initialisation draws them; None without a code)."""
+    batch = batch_of(take(expert.observations, rows), expert.actions[rows])
+    if not k:
+        return batch, None
+    if len(frame_codes) != len(expert):
+        return batch, policy.sample_latent(len(rows))
+    return batch, one_hot(torch.as_tensor(frame_codes[rows], device=batch_of.device), k)
+
+
 def fit_posterior(policy, expert: ExpertData, batch_of: Batcher, frame_codes: np.ndarray, bc, k: int, rng,
                   previous: np.ndarray | None = None) -> None:  # fmt: skip
     """Cross-entropy steps of Q on the demonstrations with their inferred codes (`previous`: c_{t-1}

@@ -101,6 +101,11 @@ class AdversarialLoopConfig:
     ppo_batch: int = 128
     ppo_lr: float = 1e-4
     entropy_coef: float = 0.0
+    # BC-regularised policy step: the surrogate minus bc_weight x the squared action error on a batch of
+    # `bc_batch` demonstration frames (with their inferred codes). 0 = InfoGAIL's update alone. The
+    # adversarial reward alone let the pass's merge back onto the slower car's line fade (docs/training.md).
+    bc_weight: float = 0.0
+    bc_batch: int = 128
     reward: RewardConfig = field(default_factory=RewardConfig)
     bc: BCInitConfig = field(default_factory=BCInitConfig)
     # causal_infogail: VAE pre-training on windows of consecutive frames of the mixed runs
@@ -166,6 +171,9 @@ class TorcsTrainConfig:
                 f"--loop.bc.first_frames={self.loop.bc.first_frames} and --loop.bc.first_frames_share="
                 f"{self.loop.bc.first_frames_share}: give frames >= 0 and a share in [0, 1]"
             )
+        if self.loop.bc_weight < 0 or self.loop.bc_batch < 1:
+            raise ValueError(f"--loop.bc_weight={self.loop.bc_weight} and --loop.bc_batch={self.loop.bc_batch}: "
+                             "give a weight >= 0 and a batch of 1 or more")  # fmt: skip
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)

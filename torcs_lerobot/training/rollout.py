@@ -167,6 +167,7 @@ def _make_path(steps: list[tuple], terminated: bool, final: dict, seed: int, cod
         seed=seed,
         code=code,
         behaviour=int(_info_at(infos, "behaviour", i, -1)),
+        is_success=bool(_info_at(infos, "is_success", i, False)),
         failures=list(failures) if failures is not None else [],
         dist_raced=float(_info_at(infos, "dist_raced", i, 0.0)),
     )

@@ -72,28 +72,28 @@ def conjugate_gradient(
 
 def trpo_step(
     params: Sequence[nn.Parameter],
-    surrogate: Callable[[], torch.Tensor],
-    kl: Callable[[], torch.Tensor],
+    objective: Callable[[], tuple[torch.Tensor, torch.Tensor]],
     config: TrpoConfig,
     fisher_kl: Callable[[], torch.Tensor] | None = None,
 ) -> TrpoStats:
-    """One TRPO update of `params`, maximising `surrogate()` under mean `kl()` <= max_kl.
+    """One TRPO update of `params`, maximising the surrogate under mean KL <= max_kl.
 
-    `surrogate()` evaluates the objective (e.g. mean ratio * advantage + entropy bonus) at the
-    current parameters; `kl()` the mean KL(old || current), which is 0 with zero gradient at the
-    start. `fisher_kl` is the KL the Fisher-vector products differentiate, when it should be
-    cheaper than `kl` (a subsample of the steps, as rllab and modular_rl do); the line search
-    always checks the full `kl`.
+    `objective()` gives (surrogate, kl) at the current parameters from one evaluation of the policy
+    (the line search needs both at each trial step): the objective (e.g. mean ratio * advantage +
+    entropy bonus) and the mean KL(old || current), which is 0 with zero gradient at the start.
+    `fisher_kl` is the KL the Fisher-vector products differentiate, when it should be cheaper than
+    the full one (a subsample of the steps, as rllab and modular_rl do); the line search always checks
+    the full KL.
     """
     params = list(params)
     old_params = get_flat(params)
-    old_surrogate = surrogate()
+    old_surrogate, _ = objective()
     gradient = flat_grad(old_surrogate, params)
     old_surrogate = float(old_surrogate.detach())
     if not torch.isfinite(gradient).all() or gradient.abs().max() == 0:
         return TrpoStats(False, 0.0, 0.0, 0.0)
 
-    kl_grad = flat_grad((fisher_kl or kl)(), params, create_graph=True)
+    kl_grad = flat_grad(fisher_kl() if fisher_kl is not None else objective()[1], params, create_graph=True)
 
     def fvp(v: torch.Tensor) -> torch.Tensor:
         """Damped Fisher-vector product: the Hessian of the KL times v (kl_grad's graph is reused)."""
@@ -112,8 +112,8 @@ def trpo_step(
     for _ in range(config.backtracks):
         set_flat(params, old_params + fraction * full_step)
         with torch.no_grad():
-            improvement = float(surrogate()) - old_surrogate
-            new_kl = float(kl())
+            surrogate, kl = objective()
+            improvement, new_kl = float(surrogate) - old_surrogate, float(kl)
         if improvement > 0 and improvement / (expected * fraction) > config.accept_ratio and new_kl <= config.max_kl:
             return TrpoStats(True, fraction, new_kl, improvement)
         fraction *= 0.5
