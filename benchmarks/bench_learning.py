@@ -172,6 +172,7 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
         "per_code": {c: {k: v for k, v in s.items() if "histogram" not in k and "bin_edges" not in k}
                      for c, s in report["per_code"].items()},
+        "experts": {k: v for k, v in report["experts"]["overall"].items() if "histogram" not in k and "edges" not in k},
         **{k: report[k] for k in keep if k in report},
     }  # fmt: skip
 
