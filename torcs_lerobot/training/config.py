@@ -2,10 +2,11 @@
 
     torcs-train --policy.type=infogail --dataset.root=DIR_LEFT,DIR_RIGHT --env.task=pass --output_dir=OUT
 
-Defaults follow InfoGAIL's official code (Li, Song, Ermon 2017) where this machine allows: GAE
-gamma 0.95, lambda 0.97; TRPO max KL 0.01, damping 0.1, 10 CG iterations; codes alternated per
-rollout; a replay buffer of 75 paths with 50 sampled. The critic batch and step counts are scaled
-down for a CPU (the official 500 x (120 - 20 i) critic steps are hours there).
+Defaults follow InfoGAIL's official code (Li, Song, Ermon 2017) where a CPU allows: GAE gamma 0.95,
+lambda 0.97; TRPO max KL 0.01, damping 0.1, 10 CG iterations; codes alternated per rollout; a replay
+buffer of 75 paths with 50 sampled. The critic, posterior and value step counts, the first paths and
+the networks (the policy config's) are scaled down for a CPU (the official 500 x (120 - 20 i) critic
+steps are hours there), as the presets (training/presets/) run them; a GPU user raises them.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ class ExpertDatasetConfig:
 class TrainEnvConfig:
     task: str = "pass"
     backend: str = "embedded"
-    num_envs: int = 2
+    num_envs: int = 10  # one per path of an iteration: the policy's forward pass batched over them
     # torcs (torcs_lerobot.envs.vector: workers holding several envs), async (gymnasium, one process per env), sync
     vectorization: str = "torcs"
     fps: int = 10  # the datasets' rate: 5 control steps of 20 ms per step
@@ -47,9 +48,9 @@ class TrainEnvConfig:
 @dataclass
 class BCInitConfig:
     checkpoint: str | None = None  # a torcs_bc pretrained_model folder to start the actor from
-    steps: int = 300  # else: supervised steps on the demonstrations before the loop (0 = none)
+    steps: int = 2000  # else: supervised steps on the demonstrations before the loop (0 = none)
     batch_size: int = 64
-    lr: float = 1e-4
+    lr: float = 1e-3
     # Codes of a latent policy's BC steps: "random" (the official InfoGAIL code) or "inferred", labels
     # unseen: per demonstration by hard EM (bc_init.py); for causal_infogail per frame, `segments` runs
     # per demonstration by segmental k-means (segments.py). causal_infogail also takes "vae":
@@ -74,7 +75,7 @@ class BCInitConfig:
 class AdversarialLoopConfig:
     iterations: int = 60
     paths_per_iteration: int = 10
-    first_paths: int = 20  # the first iteration fills the replay buffer (official: 30)
+    first_paths: int = 10  # the first iteration fills the replay buffer (official: 30)
     codes: str = "alternate"  # alternate 0,1,0,1 per rollout, or sample
     buffer_size: int = 75
     buffer_sample: int = 50
@@ -82,15 +83,15 @@ class AdversarialLoopConfig:
     critic_steps_first: int = 60
     critic_steps: int = 10
     posterior_batch: int = 64
-    posterior_steps: int = 25
+    posterior_steps: int = 20
     # Q's cross-entropy on the rollouts' codes (InfoGAIL's) and on the demonstrations' inferred codes
     # (--loop.bc.codes=inferred; 0 = rollouts only, as in InfoGAIL). Any Q gives a lower bound on the
     # mutual information; one fitted to the demonstrations alone keeps each code's meaning even when
     # both codes' rollouts fall into one mode.
     posterior_rollout_weight: float = 1.0
     posterior_demo_weight: float = 1.0
-    value_steps: int = 25
-    value_batch: int = 128
+    value_steps: int = 10
+    value_batch: int = 64
     gamma: float = 0.95
     lam: float = 0.97
     update: str = "trpo"  # trpo or ppo

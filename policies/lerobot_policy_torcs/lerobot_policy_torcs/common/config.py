@@ -93,9 +93,11 @@ class VisualPolicyConfig(TorcsPolicyConfig):
     encoder_weights: str | None = "IMAGENET1K_V1"
     # What to build when the ResNet-50 weights cannot be fetched: "cnn" or "resnet50" (untrained).
     encoder_fallback: str = "cnn"
-    cnn_channels: tuple[int, ...] = (32, 64, 128, 128)
-    trunk_channels: int = 256
-    hidden_dims: tuple[int, ...] = (256, 128)
+    # Sized for a CPU (what the presets and the learning benchmark train); InfoGAIL's own sizes, for a
+    # GPU: --policy.cnn_channels=[32,64,128,128] --policy.trunk_channels=256 --policy.hidden_dims=[256,128]
+    cnn_channels: tuple[int, ...] = (16, 32, 32, 32)
+    trunk_channels: int = 32
+    hidden_dims: tuple[int, ...] = (128, 64)
     # Number of latent codes K (one-hot); 0 = no code.
     latent_dim: int = 0
     # Fixed code index for evaluation; None samples one per episode (recorded in policy.current_latent).
@@ -146,8 +148,9 @@ class VisualPolicyConfig(TorcsPolicyConfig):
 class AdversarialConfig(VisualPolicyConfig):
     """GAIL-family training knobs the online loop reads (its schedule lives in the loop)."""
 
-    # Gaussian exploration around the squashed mean: log std per action dimension, learned.
-    log_std_init: float = -1.0
+    # Gaussian exploration around the squashed mean: log std per action dimension, learned (at -2 half the
+    # pass rollouts left the track).
+    log_std_init: float = -3.0
     # select_action returns the mean unless this is true (then it samples and clips to the bounds).
     stochastic_actions: bool = False
     # WGAN critic: gradient penalty weight (Gulrajani et al. 2017); 0 uses weight clipping at +-critic_clip
@@ -159,5 +162,5 @@ class AdversarialConfig(VisualPolicyConfig):
     value_lr: float = 1e-4
     # D and Q see the image downsampled to this size (the official code feeds them 50x50).
     critic_image_size: tuple[int, int] = (50, 50)
-    critic_channels: tuple[int, ...] = (32, 64, 128)
+    critic_channels: tuple[int, ...] = (16, 32, 32)  # CPU-sized; the official code's: [32,64,128]
     critic_hidden_dims: tuple[int, ...] = (256, 128)

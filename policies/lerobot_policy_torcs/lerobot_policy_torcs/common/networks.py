@@ -1,7 +1,7 @@
 """The networks of InfoGAIL (Li, Song, Ermon 2017), written once for every policy type.
 
-- `Trunk`: visual features -> two 3x3 conv layers of 256 (LeakyReLU) -> flatten, concatenated with
-  the 10-d auxiliary vector and the latent code -> MLP. The policy and the value baseline are each a
+- `Trunk`: visual features -> two 3x3 conv layers (256 channels in InfoGAIL; `trunk_channels`, 32 by
+  default on a CPU) (LeakyReLU) -> flatten, concatenated with the auxiliary vector and the latent code -> MLP. The policy and the value baseline are each a
   trunk with their own head.
 - `SquashedHead`: steer through tanh, accel and brake through sigmoid.
 - `CriticTrunk`: the WGAN critic's network D(image, aux, action) on a small downsampled image (the
@@ -42,7 +42,7 @@ def _flat_size(module: nn.Module, shape: tuple[int, ...]) -> int:
 
 
 class Trunk(nn.Module):
-    """features [-> SmallCNN] -> conv3x3(256) x2 -> flatten ++ aux ++ code -> MLP -> out_dim."""
+    """features [-> SmallCNN] -> conv3x3(channels) x2 -> flatten ++ aux ++ code -> MLP -> out_dim."""
 
     def __init__(
         self,

@@ -1,0 +1,53 @@
+"""Every shipped torcs-train preset parses as torcs-train parses it, and `--preset` resolves to it."""
+
+# no `from __future__ import annotations`: parser.wrap reads the annotation as a class
+
+import sys
+
+import draccus
+import lerobot_policy_torcs  # noqa: F401  (registers the policy types draccus decodes)
+import pytest
+from lerobot.configs import parser
+
+from torcs_lerobot.tasks import family_of
+from torcs_lerobot.training.config import TYPES, TorcsTrainConfig
+from torcs_lerobot.training.presets import PRESETS_DIR, available_presets, expand_preset, preset_path
+
+
+@parser.wrap()
+def parse(cfg: TorcsTrainConfig) -> TorcsTrainConfig:
+    return cfg
+
+
+def parsed(monkeypatch, *args: str) -> TorcsTrainConfig:
+    monkeypatch.setattr(sys, "argv", ["torcs-train", *expand_preset(list(args))])
+    return parse()
+
+
+def test_the_benchmarks_presets_are_shipped():
+    names = set(available_presets())
+    assert {"infogail_pass", "infogail_turn", "infogail_traffic", "gail_traffic", "causal_infogail_mixed"} <= names
+    assert all((PRESETS_DIR / f"{name}.json").is_file() for name in names)
+
+
+@pytest.mark.parametrize("name", available_presets())
+def test_a_preset_parses_and_the_command_line_overrides_it(monkeypatch, tmp_path, name):
+    cfg = parsed(monkeypatch, f"--preset={name}", f"--output_dir={tmp_path}", "--seed=7")
+    assert cfg.policy.type in TYPES and cfg.seed == 7 and cfg.output_dir == str(tmp_path)
+    assert family_of(cfg.env.task) == cfg.env.task  # presets train a family, never a stated side
+    assert tuple(cfg.env.image_size) == (56, 100) and cfg.time_limit_min is not None
+    assert cfg.time_limit_min <= 30  # the learning benchmark's per-run budget on a 2-core machine
+
+
+def test_the_pass_preset_reads_the_opponents_and_regularises_with_bc(monkeypatch, tmp_path):
+    cfg = parsed(monkeypatch, "--preset", "infogail_pass", f"--output_dir={tmp_path}", "--loop.bc_weight=5")
+    assert {"trackPos", "angle", "opponents_0", "opponents_35"} <= set(cfg.policy.state_sensors)
+    assert cfg.loop.bc_weight == 5  # overridden on the command line
+    assert draccus.parse(TorcsTrainConfig, preset_path("infogail_pass"), args=[]).loop.bc_weight == 1000
+
+
+def test_a_bad_preset_names_the_ones_there_are():
+    with pytest.raises(ValueError, match="--preset=nope: no such preset; choose one of .*infogail_pass"):
+        expand_preset(["--preset=nope"])
+    with pytest.raises(ValueError, match="not both"):
+        expand_preset(["--preset=infogail_pass", "--config_path=x.json"])
