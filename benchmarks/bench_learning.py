@@ -60,11 +60,20 @@ RUNS = {
     "bc_mixed": ("torcs_bc", "mixed", BC),
     **{name: (None, None, ()) for name in available_presets()},
 }
+# The targets per run: measure -> (">=" or "<=", bound). Success first: the judge's verdict on the whole
+# task, the lowest over the codes; distance against the scripted experts' on the same seeds.
+PASS_TARGETS = {"success_min_over_codes": (">=", 0.90), "dist_vs_experts": (">=", 0.95),
+                "collision_rate": ("<=", 0.05), "code_behaviour_accuracy": (">=", 0.95),
+                "posterior_accuracy_expert_pairs": (">=", 0.90)}  # fmt: skip
 TARGETS = {
-    "infogail_pass": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
-    "infogail_turn": {"code_behaviour_accuracy": 0.95, "posterior_accuracy_expert_pairs": 0.90},
-    "causal_infogail_mixed": {"subtask_accuracy_per_frame": 0.90},
-}
+    "infogail_pass": PASS_TARGETS,
+    "infogail_turn": {"success_min_over_codes": (">=", 0.95), "dist_vs_experts": (">=", 0.90),
+                      "collision_rate": ("<=", 0.05), "code_behaviour_accuracy": (">=", 0.95)},
+    "infogail_traffic": {"dist_vs_experts": (">=", 0.95), "collision_rate": ("<=", 0.02)},
+    "bc_traffic": {"dist_vs_experts": (">=", 0.58)},
+    "causal_infogail_mixed": {"success_min_over_codes": (">=", 0.80), "collision_rate": ("<=", 0.05),
+                              "subtask_accuracy_per_frame": (">=", 0.90)},
+}  # fmt: skip
 PAPER = {"infogail_pass": {"posterior_accuracy_expert_pairs": 0.819, "supervised_cnn": 0.908},
          "traffic_distance": {"bc": 701.83, "gail": 914.45, "infogail": 1226.68, "human": 1203.51}}  # fmt: skip
 
@@ -177,14 +186,32 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     }  # fmt: skip
 
 
+def measures(result: dict) -> dict:
+    """What the targets read from one seed's result: the accuracies as torcs-eval gave them, success
+    (the lowest over the codes), the distance against the experts' and the collision rate overall."""
+    out = {k: result[k] for k in ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs",
+                                  "subtask_accuracy_per_frame") if k in result}  # fmt: skip
+    codes = result.get("per_code", {}).values()
+    if codes and all("success_rate" in c for c in codes):
+        out["success_min_over_codes"] = min(c["success_rate"] for c in codes)
+    overall = result.get("overall", {})
+    if "dist_vs_experts" in overall:
+        out["dist_vs_experts"] = overall["dist_vs_experts"]
+    if "collision_rate" in overall:
+        out["collision_rate"] = overall["collision_rate"]
+    return out
+
+
 def _verdicts(name: str, results: dict) -> dict:
     """Each target of the run: the spread over seeds and whether every seed reached it."""
     out = {}
-    for key, target in TARGETS.get(name, {}).items():
-        values = [r[key] for r in results.values() if key in r]
+    for key, (direction, bound) in TARGETS.get(name, {}).items():
+        values = {seed: measures(r)[key] for seed, r in results.items() if key in measures(r)}
         if values:
-            out[key] = {"target": target, "per_seed": values, "min": min(values), "max": max(values),
-                        "met": all(v >= target for v in values)}  # fmt: skip
+            met = [v >= bound if direction == ">=" else v <= bound for v in values.values()]
+            out[key] = {"target": f"{direction} {bound}", "per_seed": values, "min": min(values.values()),
+                        "max": max(values.values()), "met_on": f"{sum(met)} of {len(met)} seeds",
+                        "met": all(met)}  # fmt: skip
     return out
 
 
