@@ -67,6 +67,7 @@ PASS_TARGETS = {"success_min_over_codes": (">=", 0.90), "dist_vs_experts": (">="
                 "posterior_accuracy_expert_pairs": (">=", 0.90)}  # fmt: skip
 TARGETS = {
     "infogail_pass": PASS_TARGETS,
+    "infogail_pass_camera": PASS_TARGETS,  # the ablation: reported against the same bounds
     "infogail_turn": {"success_min_over_codes": (">=", 0.95), "dist_vs_experts": (">=", 0.90),
                       "collision_rate": ("<=", 0.05), "code_behaviour_accuracy": (">=", 0.95)},
     "infogail_traffic": {"dist_vs_experts": (">=", 0.95), "collision_rate": ("<=", 0.02)},
