@@ -1,11 +1,13 @@
 """Learning targets (InfoGAIL, Li, Song, Ermon 2017; Directed-InfoGAIL, Sharma et al. 2019): train on
 the embedded backend with torcs-train, evaluate with torcs-eval on EVAL_SEEDS, compare with the targets.
 
-Each run is one torcs-train process with a 28-minute wall budget on this 2-core machine, then
+Each run is one torcs-train process within its preset's wall budget (15-25 minutes) on this 2-core machine, then
 torcs-eval (100 held-out episodes per code, posterior accuracy on expert pairs recorded on evaluation
 seeds). The suite runs piecewise: `LEARNING_RUNS=infogail_pass:1,infogail_pass:2 python -m
 benchmarks.run learning` runs those (run:training seed) and merges them into results/learning.json,
-so each result is kept as it lands; `LEARNING_EVAL_ONLY=1` only evaluates runs already trained.
+so each result is kept as it lands; `LEARNING_EVAL_ONLY=1` only evaluates runs already trained;
+`LEARNING_TORCS_EVAL=1` also evaluates them on stock TORCS (`torcs-eval --backend=torcs`), kept under
+"torcs" beside the embedded result.
 
 Every torcs-train run is the preset of the same name (torcs_lerobot/training/presets/<name>.json), run
 as a user runs it: `torcs-train --preset=<name> --dataset.root=... --seed=... --output_dir=...`. CPU
@@ -49,6 +51,7 @@ DEMO_SOURCES = (
     "recording/torcs_recording",
 )
 POLICY_NETS = ("--policy.cnn_channels=[16,32,32,32]", "--policy.trunk_channels=32", "--policy.hidden_dims=[128,64]")
+TORCS_EPISODES = int(os.environ.get("LEARNING_TORCS_EPISODES", 50))  # per code on stock TORCS (about 2 s each)
 BC_STEPS, BC_LR = 2000, 1e-3  # as the adversarial presets' BC initialisation
 # BC: torcs_bc through stock lerobot-train, the same network and steps as the presets' BC initialisation
 BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
@@ -153,6 +156,27 @@ def train(name: str, seed: int, out: Path) -> float:
     return (time.monotonic() - start) / 60
 
 
+def evaluate_on_torcs(name: str, out: Path) -> dict:
+    """torcs-eval of the run's last checkpoint on stock TORCS through our robot (`--backend=torcs`,
+    our camera from TORCS's poses): how what was learnt in the embedded simulator carries over."""
+    _, family, _ = run_spec(name)
+    eval_dir = out.parent / f"{out.name}_eval_torcs"
+    _console("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", f"--task={family}",
+             f"--episodes={TORCS_EPISODES}", "--expert_episodes=20", "--videos=1", "--backend=torcs",
+             f"--output_dir={eval_dir}", log=out.with_suffix(".eval_torcs.log"))  # fmt: skip
+    report = json.loads((eval_dir / "eval.json").read_text())
+    keep = ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs")
+    return {
+        "backend": "torcs", "eval_seeds": report["seeds"], "overall": _summary(report["overall"]),
+        "per_code": {c: _summary(s) for c, s in report["per_code"].items()},
+        "experts": _summary(report["experts"]["overall"]), **{k: report[k] for k in keep if k in report},
+    }  # fmt: skip
+
+
+def _summary(summary: dict) -> dict:
+    return {k: v for k, v in summary.items() if "histogram" not in k and "edges" not in k}
+
+
 def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     """torcs-eval of the run's last checkpoint; the numbers kept in learning.json."""
     _, family, _ = run_spec(name)
@@ -180,9 +204,8 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
         "demonstrations_per_setting": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES),
         "episodes_trained": last.get("episodes"), "last_training_row": last,
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
-        "per_code": {c: {k: v for k, v in s.items() if "histogram" not in k and "bin_edges" not in k}
-                     for c, s in report["per_code"].items()},
-        "experts": {k: v for k, v in report["experts"]["overall"].items() if "histogram" not in k and "edges" not in k},
+        "per_code": {c: _summary(s) for c, s in report["per_code"].items()},
+        "experts": _summary(report["experts"]["overall"]),
         **{k: report[k] for k in keep if k in report},
     }  # fmt: skip
 
@@ -239,14 +262,19 @@ def _record(name: str, seed: str, result: dict | None = None) -> dict:
 def run() -> dict:
     wanted = os.environ.get("LEARNING_RUNS", "infogail_pass:1,infogail_pass:2,infogail_pass:3")
     eval_only = os.environ.get("LEARNING_EVAL_ONLY") == "1"
+    on_torcs = os.environ.get("LEARNING_TORCS_EVAL") == "1"  # also (or, with EVAL_ONLY, only) on stock TORCS
     for item in wanted.split(","):
         name, seed = item.split(":")
         out = WORK / f"{name}_s{seed}"
-        minutes = _record(name, seed).get(name, {}).get("seeds", {}).get(seed, {}).get("training_minutes")
+        recorded = _record(name, seed).get(name, {}).get("seeds", {}).get(seed, {})
+        minutes = recorded.get("training_minutes")
         if not eval_only:
             shutil.rmtree(out, ignore_errors=True)
             minutes = train(name, int(seed), out)
-        _record(name, seed, evaluate(name, out, minutes))  # keep each result as it lands
+        result = evaluate(name, out, minutes) if not (eval_only and on_torcs and recorded) else recorded
+        if on_torcs:
+            result = result | {"torcs": evaluate_on_torcs(name, out)}
+        _record(name, seed, result)  # keep each result as it lands
     minutes = {name: run_spec(name)[2]["time_limit_min"] for name in available_presets()}
     return {"runs": _record("", ""), "paper": PAPER, "image_size": list(IMAGE), "minutes_per_run": minutes,
             "measured": "torcs-train (embedded backend, CPU), then torcs-eval on "

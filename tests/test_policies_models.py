@@ -89,7 +89,7 @@ def test_gradients_reach_the_actor_and_the_loss_falls(policy_type, dataset, raw_
     )
     optimizer = torch.optim.Adam(params, lr=1e-3)
     first = loss.item()
-    for _ in range(15):
+    for _ in range(40):  # the CPU-sized default networks halve it in about 20 steps
         optimizer.zero_grad()
         loss, _ = policy.forward(batch)
         loss.backward()
@@ -208,7 +208,7 @@ def test_infogail_posterior_learns_the_codes_and_the_latent_is_fixed_for_eval(da
     codes = torch.eye(2)[raw_batch["latent_label"].flatten()]  # a stand-in code per frame, for the test only
     optimizer = torch.optim.Adam(policy.posterior_parameters(), lr=1e-3)
     first = policy.posterior_loss(batch, batch[ACTION_KEY], codes).item()
-    for _ in range(15):
+    for _ in range(40):
         optimizer.zero_grad()
         loss = policy.posterior_loss(batch, batch[ACTION_KEY], codes)
         loss.backward()
