@@ -2,8 +2,8 @@
 side by side in one run (absolute speeds on these machines move 2x from day to day; the ratio does not).
 
 Both run the `infogail_pass` preset's settings (networks, camera, schedule) on the same 10 + 10
-recorded demonstrations for `ITERATIONS` iterations, with a short BC initialisation (the loop's speed
-is measured; the BC initialisation's is reported apart). The earlier commit `OLD_REF` (the last one
+recorded demonstrations for `ITERATIONS` iterations after the preset's BC initialisation (the loop's
+speed is measured; the BC initialisation's is reported apart). The earlier commit `OLD_REF` (the last one
 before the speed work of docs/training.md, "Where an iteration's time goes") runs from a `git
 archive` of itself with the preset's settings as arguments, and its own default of 2 envs; ours
 runs the preset as it is (its 10 envs: one per path of an iteration). Runs alternate old, new, old,
@@ -33,7 +33,9 @@ OLD_REF = os.environ.get("TRAINING_OLD_REF", "c92d891")  # before the speed work
 ITERATIONS = int(os.environ.get("TRAINING_ITERATIONS", 12))
 ROUNDS = int(os.environ.get("TRAINING_ROUNDS", 2))
 TARGET = 2.0
-SHORT = {"loop.bc.steps": 100, "loop.bc.posterior_steps": 50, "loop.iterations": ITERATIONS, "time_limit_min": None}
+# The preset's whole BC initialisation: a policy that drives its 60 frames, as in a learning run (after a
+# short one most rollouts crash within a few frames, and an iteration times far fewer env steps).
+SHORT = {"loop.iterations": ITERATIONS, "time_limit_min": None}
 # Settings OLD_REF does not know: both run without them (the BC-regularised step costs a forward pass more).
 NEWER = {"bc_weight": 0.0, "bc_batch": 128}
 THREADS = {"OMP_NUM_THREADS": "1"}  # as the learning benchmark runs: one torch thread per process
@@ -83,7 +85,8 @@ def train(label: str, roots: list[Path], round_: int) -> dict:
         subprocess.run(command, cwd=cwd, env=env, stdout=log, stderr=subprocess.STDOUT, check=True)
     rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines() if line.strip()]
     loop_minutes = rows[-1]["minutes"] - rows[0]["minutes"]  # after the first iteration (its longer critic fit)
-    result = {"iterations_per_minute": (len(rows) - 1) / loop_minutes, "bc_and_first_iteration_min": rows[0]["minutes"]}
+    result = {"iterations_per_minute": (len(rows) - 1) / loop_minutes, "bc_and_first_iteration_min": rows[0]["minutes"],
+              "env_steps_per_iteration": statistics.mean(r["env_steps"] for r in rows[1:])}  # fmt: skip
     phases = sorted({key for row in rows[1:] for key in row if key.startswith("seconds_")})
     if phases:
         result["seconds_per_iteration"] = {p[8:]: statistics.median(r.get(p, 0.0) for r in rows[1:]) for p in phases}
