@@ -44,6 +44,8 @@ def test_the_readme_commands_run_as_written(tmp_path):
         result = subprocess.run([str(BIN / name), *args, *TINY[name]], cwd=tmp_path, capture_output=True, text=True,
                                 timeout=600)  # fmt: skip
         assert result.returncode == 0, f"{shlex.join(command)}:\n{result.stdout[-2000:]}\n{result.stderr[-3000:]}"
+    metrics = (tmp_path / "outputs" / "train" / "infogail_pass" / "metrics.jsonl").read_text().splitlines()
+    assert "bc_error_demos" in json.loads(metrics[-1])  # the preset's BC-regularised TRPO step ran
     report = json.loads((tmp_path / "outputs" / "eval" / "infogail_pass" / "eval.json").read_text())
     assert report["task"] == "pass" and set(report["per_code"]) == {"0", "1"}
     assert "success_rate" in report["per_code"]["0"] and "dist_vs_experts" in report["per_code"]["0"]

@@ -136,9 +136,12 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
 def test_gail_with_ppo(pass_datasets, tmp_path):  # noqa: F811
     out = tmp_path / "run"
     run_console("torcs-train", *common("gail", pass_datasets["pass_left"], out), "--env.task=pass_left",
-                "--env.vectorization=sync", "--loop.update=ppo", *TINY_NETS, *TINY_LOOP)  # fmt: skip
+                "--env.vectorization=sync", "--loop.update=ppo", "--loop.bc_weight=1", "--loop.bc_batch=8",
+                *TINY_NETS, *TINY_LOOP)  # fmt: skip
     rows = metrics_of(out)
     assert len(rows) == 2 and "ppo_loss" in rows[-1] and "posterior_acc_demos" not in rows[-1]
+    assert rows[-1]["bc_error_demos"] >= 0  # the BC-regularised step, without a code
+    assert 0.0 <= rows[-1]["success_rate"] <= 1.0 and rows[-1]["seconds_policy"] > 0
     check_checkpoints(out, 2)
     report = torcs_eval(out, tmp_path, "pass")
     assert set(report["per_code"]) == {"-1"} and "posterior_accuracy_expert_pairs" not in report

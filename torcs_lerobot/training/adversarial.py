@@ -170,8 +170,10 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         # 5. Policy: a TRPO step (or PPO epochs) on the surrogate plus the entropy bonus, minus the BC
         #    error on demonstration frames when --loop.bc_weight > 0.
         with times("policy"):
-            rows = rng.integers(0, len(expert), size=loop.bc_batch)
-            imitation = demo_imitation_batch(policy, expert, batch_of, demo_codes, k, rows) if loop.bc_weight else None
+            imitation = None  # drawn only when used, so that runs without it keep their random stream
+            if loop.bc_weight:
+                rows = rng.integers(0, len(expert), size=loop.bc_batch)
+                imitation = demo_imitation_batch(policy, expert, batch_of, demo_codes, k, rows)
             update_info = update_policy(policy, optimizers.get("actor"), batch, latent, advantages, loop, rng,
                                         imitation)  # fmt: skip
 
