@@ -57,6 +57,7 @@ def test_wheel_ships_tracks_and_card_templates_and_runs_from_them(tmp_path):
         archive.extractall(tmp_path / "site")
     assert "torcs_recording/datasets_cards/pass.md" in names
     assert "torcs_lerobot/tracks/data/tl-street.xml" in names
+    assert "torcs_lerobot/training/presets/infogail_pass.json" in names  # torcs-train --preset reads it
     entry_points = next(n for n in names if n.endswith(".dist-info/entry_points.txt"))
     scripts = (tmp_path / "site" / entry_points).read_text()
     assert all(name in scripts for name in ("torcs-record", "torcs-hub", "torcs-scr-server", "torcs-demo"))
