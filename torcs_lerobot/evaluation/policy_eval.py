@@ -10,6 +10,7 @@ accuracy on labelled expert pairs recorded on evaluation seeds (its Table 1). Se
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -91,28 +92,43 @@ def make_eval_env(
                     render_mode=render_mode)  # fmt: skip
 
 
+def run_episode(
+    env,
+    seed: int,
+    code: int,
+    act: Callable[[dict], np.ndarray],
+    start: Callable[[], None] = lambda: None,
+    after_step: Callable[[], None] = lambda: None,
+) -> EpisodeResult:
+    """One episode of `env` on `seed`, judged by the env: `start()` right after the reset, then
+    `act(observation)` gives each action and `after_step()` runs after each step (the one loop that
+    policies and the scripted experts are driven by)."""
+    observation, info = env.reset(seed=int(seed))
+    start()
+    trajectory = [info["state"]["poses"][0, :2].tolist()]
+    total, frames, done = 0.0, 0, False
+    while not done:
+        observation, reward, terminated, truncated, info = env.step(act(observation))
+        total, frames, done = total + float(reward), frames + 1, terminated or truncated
+        trajectory.append(info["state"]["poses"][0, :2].tolist())
+        after_step()
+    return EpisodeResult(int(seed), code, float(info["dist_raced"]), total, frames, list(info["failures"]),
+                         int(info["behaviour"]), bool(info["is_success"]), trajectory)  # fmt: skip
+
+
 def drive_policy(env, policy, batch_of, seed: int, code: int, video: list | None = None) -> EpisodeResult:
     """One deterministic episode (the policy mean) with latent code `code` (-1: the policy's own choice)."""
-    observation, info = env.reset(seed=seed)
-    policy.reset()
     k = getattr(policy.config, "latent_dim", 0)
     latent = torch.nn.functional.one_hot(torch.tensor([code]), k).float().to(batch_of.device) if code >= 0 else None
-    trajectory = [info["state"]["poses"][0, :2].tolist()]
-    total, frames = 0.0, 0
-    while True:
+
+    @torch.no_grad()
+    def act(observation: dict) -> np.ndarray:
         batch = batch_of({key: value[None] for key, value in policy_observations(observation).items()})
-        with torch.no_grad():
-            action = policy.select_action(batch, latent) if latent is not None else policy.select_action(batch)
-        observation, reward, terminated, truncated, info = env.step(action[0].cpu().numpy())
-        total += float(reward)
-        frames += 1
-        trajectory.append(info["state"]["poses"][0, :2].tolist())
-        if video is not None:
-            video.append(env.render())
-        if terminated or truncated:
-            break
-    return EpisodeResult(seed, code, float(info["dist_raced"]), total, frames, list(info["failures"]),
-                         int(info["behaviour"]), bool(info["is_success"]), trajectory)  # fmt: skip
+        action = policy.select_action(batch, latent) if latent is not None else policy.select_action(batch)
+        return action[0].cpu().numpy()
+
+    record = (lambda: video.append(env.render())) if video is not None else (lambda: None)
+    return run_episode(env, seed, code, act, start=policy.reset, after_step=record)
 
 
 def summarise(episodes: list[EpisodeResult]) -> dict:
@@ -135,11 +151,8 @@ def summarise(episodes: list[EpisodeResult]) -> dict:
 def drive_expert(env, expert, seed: int, pairs: dict[str, list] | None = None) -> EpisodeResult:
     """One episode of the scripted `expert` in `env` on `seed`, judged by the env like a policy's; with
     `pairs`, each frame's observation (under policy keys), action, label and ego x, y are appended."""
-    observation, info = env.reset(seed=int(seed))
-    expert.reset(env.unwrapped.scenario, env.unwrapped.view)
-    trajectory = [info["state"]["poses"][0, :2].tolist()]
-    total, frames, done = 0.0, 0, False
-    while not done:
+
+    def act(observation: dict) -> np.ndarray:
         view = env.unwrapped.view
         control = expert.act(view)
         action = np.array([control.steer, control.accel, control.brake], dtype=np.float32)
@@ -148,11 +161,9 @@ def drive_expert(env, expert, seed: int, pairs: dict[str, list] | None = None) -
             pairs["actions"].append(action)
             pairs["labels"].append(expert.label(view))
             pairs["xy"].append(view.poses[0, :2].copy())
-        observation, reward, terminated, truncated, info = env.step(action)
-        total, frames, done = total + float(reward), frames + 1, terminated or truncated
-        trajectory.append(info["state"]["poses"][0, :2].tolist())
-    return EpisodeResult(int(seed), -1, float(info["dist_raced"]), total, frames, list(info["failures"]),
-                         int(info["behaviour"]), bool(info["is_success"]), trajectory)  # fmt: skip
+        return action
+
+    return run_episode(env, seed, -1, act, start=lambda: expert.reset(env.unwrapped.scenario, env.unwrapped.view))
 
 
 def expert_results(task: str, seeds, max_frames: int, fps: int = 10, backend: str = "embedded") -> list[EpisodeResult]:
