@@ -9,6 +9,29 @@ import subprocess
 import sys
 from collections.abc import Iterator
 
+# The fields of an SCR state message in the order SCR sends them: what the server and the sensors are checked against.
+SCR_ORDER = [
+    "angle",
+    "curLapTime",
+    "damage",
+    "distFromStart",
+    "distRaced",
+    "fuel",
+    "gear",
+    "lastLapTime",
+    "opponents",
+    "racePos",
+    "rpm",
+    "speedX",
+    "speedY",
+    "speedZ",
+    "track",
+    "trackPos",
+    "wheelSpinVel",
+    "z",
+    "focus",
+]
+
 
 def free_udp_port() -> int:
     """A UDP port on 127.0.0.1 that nothing is bound to right now."""

@@ -11,6 +11,7 @@ from contextlib import contextmanager
 import numpy as np
 import pytest
 from _hub_fixtures import subprocess_env
+from _scr_fixtures import SCR_ORDER
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -20,27 +21,6 @@ from torcs_lerobot.scr.server import main
 from torcs_lerobot.sim import SNAKEOIL_ANGLES, CarControl, CarSpawn, OpponentPlan, Scenario, Simulator
 from torcs_lerobot.tracks import load_track
 
-SCR_ORDER = [
-    "angle",
-    "curLapTime",
-    "damage",
-    "distFromStart",
-    "distRaced",
-    "fuel",
-    "gear",
-    "lastLapTime",
-    "opponents",
-    "racePos",
-    "rpm",
-    "speedX",
-    "speedY",
-    "speedZ",
-    "track",
-    "trackPos",
-    "wheelSpinVel",
-    "z",
-    "focus",
-]
 FULL_THROTTLE = CarControl(accel=1.0, gear=1)
 CONTROL_MESSAGES = (b"***identified***\0", b"***restart***\0", b"***shutdown***\0")  # meta 1, end of race
 

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from _scr_fixtures import SCR_ORDER
 
 from torcs_lerobot.sim import SCR_VECTOR_NAMES, SNAKEOIL_ANGLES, CarControl, CarSpawn, OpponentPlan, Scenario, Simulator
 from torcs_lerobot.tracks import load_track
@@ -36,27 +37,7 @@ def test_initial_state_fields(sim):
     vector = sensors.as_vector()
     assert vector.dtype == np.float32 and vector.shape == (79,)
     fields = sensors.as_message_fields()
-    assert list(fields) == [
-        "angle",
-        "curLapTime",
-        "damage",
-        "distFromStart",
-        "distRaced",
-        "fuel",
-        "gear",
-        "lastLapTime",
-        "opponents",
-        "racePos",
-        "rpm",
-        "speedX",
-        "speedY",
-        "speedZ",
-        "track",
-        "trackPos",
-        "wheelSpinVel",
-        "z",
-        "focus",
-    ]
+    assert list(fields) == SCR_ORDER
     assert sensors.trackPos == pytest.approx(0.5)  # 3 m left of the centre of a 12 m track
     assert sensors.distFromStart == pytest.approx(20.0)
     assert sensors.speedX == pytest.approx(72.0)  # km/h
