@@ -19,9 +19,10 @@ RECORD_ARGS = ("--episodes", "2", "--frames", "60", "--image-size", f"{IMAGE_SIZ
 MERGED_REPO = "local/torcs_pass"
 
 
-def run_console(script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+def run_console(script: str, *args: str, timeout: float = 300, env: dict | None = None) -> subprocess.CompletedProcess:
     """Run an installed console script of the venv (torcs-record, lerobot-train, ...); fail with its output."""
-    result = subprocess.run([str(BIN / script), *map(str, args)], capture_output=True, text=True, timeout=timeout)
+    result = subprocess.run([str(BIN / script), *map(str, args)], capture_output=True, text=True, timeout=timeout,
+                            env=env)  # fmt: skip
     if result.returncode != 0:
         pytest.fail(f"{script} exited with {result.returncode}:\n{result.stdout[-3000:]}\n{result.stderr[-3000:]}")
     return result

@@ -30,7 +30,7 @@ FLOORS: list[tuple[str, ...]] = [
     ("torcs_lerobot.envs",),
     ("torcs_lerobot.experts",),
     ("torcs_recording", "lerobot_policy_torcs"),
-    ("torcs_lerobot.commands",),
+    ("torcs_lerobot.commands", "torcs_lerobot.cluster"),
     ("torcs_lerobot.training",),
     ("torcs_lerobot.evaluation",),
     ("torcs_lerobot.demo",),

@@ -20,6 +20,7 @@ import torch
 from lerobot.configs import parser
 from tqdm import tqdm
 
+from torcs_lerobot.cluster.runtime import check_ray_installed
 from torcs_lerobot.commands import run_command
 from torcs_lerobot.envs.backends import BACKENDS
 from torcs_lerobot.envs.torcs_env import CAMERAS
@@ -28,17 +29,17 @@ from torcs_lerobot.evaluation.policy_eval import (
     drive_policy,
     expert_pairs,
     expert_results,
-    load_policy,
     make_eval_env,
     posterior_codes,
     summarise,
     trained_task,
 )
+from torcs_lerobot.evaluation.ray_episodes import drive_on_ray
 from torcs_lerobot.render import write_mp4
 from torcs_lerobot.tasks import EVAL_SEEDS, check_task, family_of, family_tasks, task_spec
 from torcs_lerobot.tracks import load_track
 from torcs_lerobot.training.assignment import best_assignment_accuracy
-from torcs_lerobot.training.factory import Batcher
+from torcs_lerobot.training.factory import Batcher, load_policy
 
 LATENT_FAMILIES = ("pass", "turn", "mixed")  # the families whose experts' frames carry latent labels
 
@@ -62,8 +63,17 @@ class TorcsEvalConfig:
     expert_episodes: int = 20  # per side, expert pairs on evaluation seeds for the posterior's accuracy
     videos: int = 1  # rollout videos per code
     output_dir: str = "outputs/eval"
+    vectorization: str = "local"  # local (this process), or ray: the episodes spread over Ray actors (docs/ray.md)
+    ray_address: str | None = None  # HOST:PORT of a Ray cluster's head; None: a local Ray instance
+    ray_workers: int = 2
 
     def validate(self) -> range:
+        if self.vectorization not in ("local", "ray"):
+            raise ValueError(f"--vectorization={self.vectorization}: choose local or ray")
+        if self.vectorization == "ray":
+            check_ray_installed("--vectorization")
+            if self.ray_workers < 1:
+                raise ValueError(f"--ray_workers={self.ray_workers}: give 1 or more")
         if not self.policy.path or not (Path(self.policy.path) / "config.json").exists():
             raise ValueError(f"--policy.path={self.policy.path!r} is not a saved policy folder (no config.json)")
         check_task(self.task)
@@ -100,17 +110,18 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
 
     # 1. The policy on evaluation seeds, once per code.
     family = family_of(cfg.task)
-    env = make_eval_env(cfg.task, cfg.max_frames, image_size, cfg.fps, observe_image=image is not None,
-                        backend=cfg.backend, camera=cfg.camera)  # fmt: skip
-    episodes = {}
-    for code in codes:
-        episodes[code] = []
-        for n, seed in enumerate(tqdm(seeds[: cfg.episodes], desc=f"code {code}", unit="episode")):
-            frames = [] if n < cfg.videos else None
-            episodes[code].append(drive_policy(env, policy, batch_of, seed, code, frames))
-            if frames:
-                write_mp4(frames, out / f"video_code{code}_seed{seed}.mp4", cfg.fps)
-    env.close()
+    env_kwargs = dict(task=cfg.task, max_frames=cfg.max_frames, image_size=image_size, fps=cfg.fps,
+                      observe_image=image is not None, backend=cfg.backend, camera=cfg.camera)  # fmt: skip
+    jobs = [(seed, code, n < cfg.videos) for code in codes for n, seed in enumerate(seeds[: cfg.episodes])]
+    if cfg.vectorization == "ray":
+        outcomes = drive_on_ray(cfg.policy.path, env_kwargs, jobs, address=cfg.ray_address, workers=cfg.ray_workers)
+    else:
+        outcomes = drive_here(make_eval_env(**env_kwargs), policy, batch_of, jobs)
+    episodes = {code: [] for code in codes}
+    for (seed, code, _), (result, frames) in zip(jobs, outcomes):
+        episodes[code].append(result)
+        if frames:
+            write_mp4(frames, out / f"video_code{code}_seed{seed}.mp4", cfg.fps)
     everything = [e for runs in episodes.values() for e in runs]
     report = {"policy": cfg.policy.path, "type": policy.config.type, "task": cfg.task, "backend": cfg.backend,
               "camera": cfg.camera, "seeds": [seeds.start, seeds.start + cfg.episodes - 1],
@@ -166,6 +177,16 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
     (out / "eval.json").write_text(json.dumps(report, indent=2))
     print(format_table(report))
     return report
+
+
+def drive_here(env, policy, batch_of, jobs: list) -> list:
+    """The episodes `jobs` (seed, code, keep video) in this process: (result, frames or None) per job."""
+    outcomes = []
+    for seed, code, video in tqdm(jobs, desc="episodes", unit="episode"):
+        frames = [] if video else None
+        outcomes.append((drive_policy(env, policy, batch_of, seed, code, frames), frames))
+    env.close()
+    return outcomes
 
 
 def format_table(report: dict) -> str:

@@ -17,8 +17,6 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import torch
-from lerobot.configs.policies import PreTrainedConfig
-from lerobot.policies.factory import get_policy_class, make_pre_post_processors
 
 from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.experts import make_expert
@@ -30,20 +28,6 @@ FAILURE_KINDS = ("collision", "off_track", "stalled", "backwards")
 
 
 # -- loading and driving ----------------------------------------------------------------------------
-
-
-def load_policy(path: str | Path, device: str = "cpu", **overrides):
-    """A saved policy and its processors through LeRobot's factory (any checkpoint's pretrained_model)."""
-    config = PreTrainedConfig.from_pretrained(path)
-    config.device = device
-    for key, value in overrides.items():
-        setattr(config, key, value)
-    policy = get_policy_class(config.type).from_pretrained(path, config=config)
-    policy.eval()
-    preprocessor, postprocessor = make_pre_post_processors(
-        config, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}}
-    )
-    return policy, preprocessor, postprocessor
 
 
 def trained_task(path: str | Path) -> str | None:

@@ -39,8 +39,16 @@ from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.metrics import MetricsLog, PhaseTimes, log_episodes
 from torcs_lerobot.training.optim import step
 from torcs_lerobot.training.ppo import ppo_loss
+from torcs_lerobot.training.ray_rollouts import RayRollouts
 from torcs_lerobot.training.reward import adversarial_reward, log_posterior
-from torcs_lerobot.training.rollout import collect_paths, make_vector_env, next_training_seed, rollout_seeds
+from torcs_lerobot.training.rollout import (
+    LocalRollouts,
+    episode_specs,
+    make_actor,
+    make_vector_env,
+    next_training_seed,
+    rollout_seeds,
+)
 from torcs_lerobot.training.trpo import trpo_step
 
 log = logging.getLogger(__name__)
@@ -93,14 +101,12 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     demo_previous = previous_demo_latents(demo_codes, expert.episode_index, k) if anchor and causal else None
 
     # -- Envs and the streams of seeds and codes ----------------------------------------------------
-    envs = make_vector_env(cfg.env.task, cfg.env.num_envs, backend=cfg.env.backend, vectorization=cfg.env.vectorization,
-                           fps=cfg.env.fps, max_frames=cfg.env.max_frames, image_size=cfg.env.image_size)  # fmt: skip
+    rollouts = make_rollouts(cfg, policy, preprocessor, postprocessor, batch_of, causal)
     codes = code_stream(loop.codes, k, state["episodes"], rng) if k and not causal else None
     # Alternated codes drive each seed once per code: with one code per seed, a scenario that changes
     # with the seed's parity (turn: left- and right-hand corners) would always meet the same code.
     paired = codes is not None and loop.codes == "alternate"
     seeds = rollout_seeds(state["next_seed"], repeat=k if paired else 1)
-    act = make_actor(policy, batch_of, causal)
     buffer = PathBuffer(loop.buffer_size)
     metrics = MetricsLog(out)
     expert_probe = rng.choice(len(expert), size=min(512, len(expert)), replace=False)
@@ -113,7 +119,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         policy.eval()
         n_paths = loop.first_paths if iteration == 0 else loop.paths_per_iteration
         with times("rollouts"):
-            paths = collect_paths(envs, act, n_paths, seeds, codes, k)
+            paths = rollouts.collect(episode_specs(n_paths, seeds, codes, cfg.seed, state["episodes"]))
         state["episodes"] += len(paths)
         state["next_seed"] = next_training_seed(max(path.seed for path in paths))
         buffer.add(paths)
@@ -180,7 +186,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         # 6. Metrics, progress bar, checkpoint.
         row = {"iteration": iteration + 1, "minutes": (time.monotonic() - t_start) / 60, "episodes": state["episodes"],
                "env_steps": int(sum(map(len, paths))), **path_metrics(paths, scored, loop.gamma, k), **critic_info,
-               "posterior_loss": posterior_loss, "value_loss": value_loss, **update_info}  # fmt: skip
+               "posterior_loss": posterior_loss, "value_loss": value_loss, **update_info, **rollouts.wire}  # fmt: skip
         if k and not causal:
             with times("metrics"):
                 row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, expert, expert_probe, k)
@@ -200,38 +206,28 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         if out_of_time:
             log.info("time limit of %.1f min reached after iteration %d", cfg.time_limit_min, state["iteration"])
             break
-    envs.close()
+    rollouts.close()
     return out
 
 
 # -- the pieces the loop calls -----------------------------------------------------------------------
+def make_rollouts(cfg: TorcsTrainConfig, policy, preprocessor, postprocessor, batch_of: Batcher, causal: bool):
+    """Where the episodes are driven: a local vector env, or Ray actors (`--env.vectorization=ray`)."""
+    env = cfg.env
+    kwargs = dict(task=env.task, backend=env.backend, fps=env.fps, max_frames=env.max_frames, image_size=env.image_size)
+    if env.vectorization == "ray":
+        return RayRollouts(policy, preprocessor, postprocessor, kwargs, env.num_envs, causal, address=env.ray_address,
+                           workers=env.ray_workers, cpus_per_worker=env.ray_cpus_per_worker,
+                           task_timeout_s=env.ray_timeout_s)  # fmt: skip
+    envs = make_vector_env(num_envs=env.num_envs, vectorization=env.vectorization, **kwargs)
+    return LocalRollouts(envs, make_actor(policy, batch_of, causal), policy.config.latent_dim)
+
+
 def code_stream(mode: str, k: int, start: int, rng: np.random.Generator):
     """Codes per episode: alternated 0, 1, 0, 1 ... (the official code) or drawn uniformly."""
     if mode == "alternate":
         return itertools.islice(itertools.cycle(range(k)), start % k, None)
     return (int(rng.integers(k)) for _ in itertools.count())
-
-
-def make_actor(policy, batch_of: Batcher, causal: bool):
-    """The rollout's act(): sample from the policy; the causal model picks each c_t with its encoder
-    (`choose_latent`, from c_{t-1}, zeros at an episode's start)."""
-    previous: dict[str, torch.Tensor] = {}
-
-    @torch.no_grad()
-    def act(observations, latents, started):
-        batch = batch_of(observations)
-        if causal:
-            prev = previous.get("latent")
-            if prev is None or len(prev) != len(started):
-                prev = torch.zeros(len(started), policy.config.latent_dim, device=batch_of.device)
-            prev[torch.as_tensor(started, device=batch_of.device)] = 0.0
-            latent = previous["latent"] = policy.choose_latent(batch, prev)
-        else:
-            latent = None if latents is None else torch.as_tensor(latents, device=batch_of.device)
-        actions = policy.action_distribution(batch, latent).sample()
-        return actions.cpu().numpy(), None if latent is None else latent.cpu().numpy()
-
-    return act
 
 
 def previous_latents_of(paths) -> np.ndarray | None:

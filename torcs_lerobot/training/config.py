@@ -16,9 +16,11 @@ from pathlib import Path
 
 from lerobot.configs.policies import PreTrainedConfig
 
+from torcs_lerobot.cluster.runtime import check_ray_installed
 from torcs_lerobot.tasks import check_task
 from torcs_lerobot.training.expert import check_demonstrations
 from torcs_lerobot.training.reward import RewardConfig
+from torcs_lerobot.training.rollout import VECTORIZATIONS
 from torcs_lerobot.training.trpo import TrpoConfig
 
 ADVERSARIAL_TYPES = ("gail", "infogail", "causal_infogail")
@@ -36,8 +38,13 @@ class TrainEnvConfig:
     task: str = "pass"
     backend: str = "embedded"
     num_envs: int = 10  # one per path of an iteration: the policy's forward pass batched over them
-    # torcs (torcs_lerobot.envs.vector: workers holding several envs), async (gymnasium, one process per env), sync
+    # torcs (torcs_lerobot.envs.vector: workers holding several envs), async (gymnasium, one process per env),
+    # sync, or ray: Ray actors holding num_envs / ray_workers envs each, on any node of a cluster (docs/ray.md)
     vectorization: str = "torcs"
+    ray_address: str | None = None  # HOST:PORT of a Ray cluster's head; None: a local Ray instance
+    ray_workers: int = 2  # rollout actors
+    ray_cpus_per_worker: float = 1.0
+    ray_timeout_s: float = 900.0  # a rollout call with no answer by then counts as lost and is driven again
     fps: int = 10  # the datasets' rate: 5 control steps of 20 ms per step
     max_frames: int = 60  # frames per rollout, the length of a demonstration
     image_size: tuple[int, int] = (110, 200)  # (height, width): the datasets' camera size
@@ -178,6 +185,17 @@ class TorcsTrainConfig:
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)
+        if self.env.vectorization not in VECTORIZATIONS:
+            raise ValueError(f"--env.vectorization={self.env.vectorization}: choose one of {', '.join(VECTORIZATIONS)}")
+        if self.env.vectorization == "ray":
+            if self.policy.type == "ddpg":
+                raise ValueError("--env.vectorization=ray: DDPG steps its envs one step at a time; use torcs or sync")
+            check_ray_installed("--env.vectorization")
+            if self.env.ray_workers < 1 or self.env.ray_cpus_per_worker <= 0:
+                raise ValueError(
+                    f"--env.ray_workers={self.env.ray_workers} and --env.ray_cpus_per_worker="
+                    f"{self.env.ray_cpus_per_worker}: give 1 or more workers and a positive CPU share"
+                )
         if self.dataset.root:  # DDPG reads no frames: its camera size is free
             image_size = None if self.policy.type == "ddpg" else self.env.image_size
             check_demonstrations(self.dataset.root, self.env.task, image_size, self.env.fps)

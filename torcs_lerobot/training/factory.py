@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import torch
+from lerobot.configs.policies import PreTrainedConfig
 from lerobot.policies.factory import get_policy_class, make_policy, make_pre_post_processors
 from lerobot.utils.constants import PRETRAINED_MODEL_DIR
 
@@ -19,6 +20,20 @@ def build_policy(policy_cfg, ds_meta, dataset_stats: dict, checkpoint: Path | No
     pretrained = policy_cfg.pretrained_path if checkpoint is not None else None
     preprocessor, postprocessor = make_pre_post_processors(
         policy_cfg, pretrained_path=pretrained, dataset_stats=None if pretrained else dataset_stats
+    )
+    return policy, preprocessor, postprocessor
+
+
+def load_policy(path: str | Path, device: str = "cpu", **overrides):
+    """A saved policy and its processors through LeRobot's factory (any checkpoint's pretrained_model)."""
+    config = PreTrainedConfig.from_pretrained(path)
+    config.device = device
+    for key, value in overrides.items():
+        setattr(config, key, value)
+    policy = get_policy_class(config.type).from_pretrained(path, config=config)
+    policy.eval()
+    preprocessor, postprocessor = make_pre_post_processors(
+        config, pretrained_path=str(path), preprocessor_overrides={"device_processor": {"device": device}}
     )
     return policy, preprocessor, postprocessor
 
