@@ -388,3 +388,26 @@ def test_state_sensors_join_the_auxiliary_vector_normalised(dataset, raw_batch, 
     torch.testing.assert_close(loaded(clone(raw_batch))[STATE_KEY], batch[STATE_KEY])
     with pytest.raises(ValueError, match=r"state_sensors: \['track_99'\] are not SCR variables"):
         build("infogail", dataset, state_sensors=("track_99",))
+
+
+def test_previous_actions_false_holds_the_action_history_at_its_mean(dataset, raw_batch, tmp_path):
+    """--policy.previous_actions=false: whatever the t-1 and t-2 actions, the model sees their
+    demonstration mean (0 after normalisation), the rest of the state unchanged; saved and loaded with it."""
+    from lerobot.processor import PolicyProcessorPipeline
+
+    from torcs_lerobot.envs.torcs_env import AUX_NAMES
+
+    history = [AUX_NAMES.index(f"{a}_t-{t}") for t in (1, 2) for a in ("steer", "accel", "brake")]
+    policy, preprocessor, _ = build("torcs_bc", dataset, previous_actions=False, state_sensors=("trackPos",))
+    assert policy.config.held_state_columns == history
+    _, keeping, _ = build("torcs_bc", dataset, state_sensors=("trackPos",))
+    batch = clone(raw_batch)
+    batch[STATE_KEY][:, history] = torch.randn(len(batch[STATE_KEY]), len(history))
+    held, kept = preprocessor(clone(batch))[STATE_KEY], keeping(clone(batch))[STATE_KEY]
+    assert torch.equal(held[:, history], torch.zeros_like(held[:, history]))
+    assert not torch.equal(kept[:, history], torch.zeros_like(kept[:, history]))
+    others = [i for i in range(held.shape[1]) if i not in history]
+    torch.testing.assert_close(held[:, others], kept[:, others])
+    preprocessor.save_pretrained(tmp_path, config_filename="pre.json")
+    loaded = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="pre.json")
+    torch.testing.assert_close(loaded(clone(batch))[STATE_KEY], held)

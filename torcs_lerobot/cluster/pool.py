@@ -120,7 +120,11 @@ class WorkerPool:
         """`method(*args)` on every living actor at once (set-up, not work: no retries)."""
         return self.ray.get([getattr(w, method).remote(*args) for w in self.workers])
 
-    def close(self) -> None:
+    def close(self, goodbye: str = "close", timeout_s: float = 60.0) -> None:
+        """`actor.goodbye()` on every actor (each closes its envs: TORCS instances end with them), then
+        the actors themselves."""
+        calls = [getattr(worker, goodbye).remote() for worker in self.workers]
+        self.ray.wait(calls, num_returns=len(calls), timeout=timeout_s)
         for worker in self.workers:
             self.ray.kill(worker)
         self.workers = []

@@ -45,6 +45,9 @@ class EvalWorker:
             out.append((json.dumps(asdict(result)), arrays_to_bytes({"frames": np.stack(frames)}) if frames else b""))
         return out
 
+    def close(self) -> None:
+        self.env.close()
+
 
 def drive_on_ray(policy_path: str | Path, env: dict, jobs: list[Job], *, address: str | None, workers: int,
                  cpus_per_worker: float = 1.0) -> list[tuple[EpisodeResult, list | None]]:  # fmt: skip
@@ -54,8 +57,10 @@ def drive_on_ray(policy_path: str | Path, env: dict, jobs: list[Job], *, address
         files = ray.put(folder_files(Path(policy_path)))
         pool = WorkerPool(EvalWorker, workers, (files, env), cpus_per_worker=cpus_per_worker)
         chunks = [json.dumps(jobs[i : i + EPISODES_PER_CALL]) for i in range(0, len(jobs), EPISODES_PER_CALL)]
-        results = [item for chunk in pool.map("drive", chunks) for item in chunk]
-        pool.close()
+        try:
+            results = [item for chunk in pool.map("drive", chunks) for item in chunk]
+        finally:
+            pool.close()
     finally:
         disconnect()
     return [(EpisodeResult(**json.loads(result)), list(arrays_from_bytes(frames)["frames"]) if frames else None)

@@ -97,6 +97,9 @@ class RolloutWorker:
 
         return ray.get_runtime_context().get_node_id()
 
+    def close(self) -> None:
+        self.envs.close()
+
 
 # -- the driver's side --------------------------------------------------------------------------------
 class RayRollouts:

@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
+from torcs_lerobot.envs.torcs_env import AUX_NAMES
 from torcs_lerobot.sim import SCR_VECTOR_NAMES
 
 IMAGE_KEY = "observation.image"
@@ -47,6 +48,11 @@ class TorcsPolicyConfig(PreTrainedConfig):
     @property
     def sensor_indices(self) -> list[int]:
         """Columns of observation.sensors appended to observation.state by the preprocessor (none here)."""
+        return []
+
+    @property
+    def held_state_columns(self) -> list[int]:
+        """Columns of observation.state the preprocessor holds at their demonstration mean (none here)."""
         return []
 
     @property
@@ -107,6 +113,10 @@ class VisualPolicyConfig(TorcsPolicyConfig):
     # E.g. the 19 `track_*` range finders: a corner 30 m ahead lies within about 2 pixel rows of the
     # horizon in a 56x100 driver's-eye camera, so its direction cannot be read from the image alone.
     state_sensors: tuple[str, ...] = ()
+    # false: the t-1 and t-2 actions of observation.state are held at their demonstration mean, so the
+    # policy cannot copy its own last action (the copycat failure of behaviour cloning with action
+    # history: de Haan et al. 2019, "Causal confusion in imitation learning"; Wen et al. 2020).
+    previous_actions: bool = True
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -133,6 +143,11 @@ class VisualPolicyConfig(TorcsPolicyConfig):
     def sensor_indices(self) -> list[int]:
         """Where `state_sensors` sit in observation.sensors."""
         return [SCR_VECTOR_NAMES.index(name) for name in self.state_sensors]
+
+    @property
+    def held_state_columns(self) -> list[int]:
+        """The previous actions' columns (AUX_NAMES: steer, accel, brake at t-1, then at t-2) unless kept."""
+        return [] if self.previous_actions else [i for i, name in enumerate(AUX_NAMES) if name.endswith(("t-1", "t-2"))]
 
     @property
     def image_shape(self) -> tuple[int, int, int]:

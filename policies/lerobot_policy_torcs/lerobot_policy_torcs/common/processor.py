@@ -21,6 +21,7 @@ from lerobot_policy_torcs.common.config import SENSORS_KEY, STATE_KEY, TorcsPoli
 
 KEEP_DECLARED_INPUTS = "torcs_keep_declared_inputs"
 APPEND_SENSORS = "torcs_append_sensors_to_state"
+HOLD_STATE_COLUMNS = "torcs_hold_state_columns"
 MIN_STATE_STD = 0.1  # in the state's own units (km/h, action units, damage points)
 
 
@@ -80,17 +81,45 @@ class AppendSensorsToStateStep(ProcessorStep):
         return {**features, PipelineFeatureType.OBSERVATION: observation}
 
 
+@ProcessorStepRegistry.register(HOLD_STATE_COLUMNS)
+@dataclass
+class HoldStateColumnsStep(ProcessorStep):
+    """Set the normalised observation.state columns `columns` to 0 (their demonstration mean): inputs a
+    policy must not read (`previous_actions=false`), kept in place so that the state's size is unchanged."""
+
+    columns: list[int] = field(default_factory=list)
+
+    def __call__(self, transition: dict) -> dict:
+        out = dict(transition)
+        observation = dict(out[TransitionKey.OBSERVATION])
+        state = observation[STATE_KEY].clone()
+        state[..., self.columns] = 0.0
+        observation[STATE_KEY] = state
+        out[TransitionKey.OBSERVATION] = observation
+        return out
+
+    def get_config(self) -> dict[str, Any]:
+        return {"columns": list(self.columns)}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
 def make_torcs_pre_post_processors(
     config: TorcsPolicyConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
 ) -> tuple[PolicyProcessorPipeline, PolicyProcessorPipeline]:
-    """rename -> keep declared inputs -> batch -> device -> normalise (-> append `state_sensors` to the
-    state); unnormalise -> cpu."""
+    """rename -> keep declared inputs -> batch -> device -> normalise (-> hold the previous actions at
+    their mean) (-> append `state_sensors` to the state); unnormalise -> cpu."""
     config.validate_features()
     steps = make_default_policy_processor_steps(config, floor_state_std(config, dataset_stats))
     keep = KeepDeclaredInputsStep(keys=list(config.input_features))
+    hold = [HoldStateColumnsStep(config.held_state_columns)] if config.held_state_columns else []
     append = [AppendSensorsToStateStep(config.sensor_indices)] if config.sensor_indices else []
     return make_policy_processor_pipelines(
-        input_steps=[steps.rename_observations, keep, steps.add_batch_dim, steps.to_device, steps.normalize, *append],
+        input_steps=[steps.rename_observations, keep, steps.add_batch_dim, steps.to_device, steps.normalize]
+        + [*hold, *append],
         output_steps=[steps.unnormalize, steps.to_cpu],
     )
 
