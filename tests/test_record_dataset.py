@@ -181,3 +181,26 @@ def test_stock_lerobot_train_runs_on_the_recording(recorded, tmp_path):
     config = json.loads((output / "checkpoints" / "last" / "pretrained_model" / "config.json").read_text())
     assert set(config["input_features"]) == {"observation.image", "observation.state", "observation.sensors"}
     assert set(config["output_features"]) == {"action"}
+
+
+def test_perturbed_recording_drives_noisy_steering_and_stores_the_intended_action(tmp_path):
+    """--perturb-steer (DART): the steering driven (the next frame's steer_t-1) is the stored action plus
+    noise of about that std; the stored action is the expert's; the setting is written down."""
+    import numpy as np
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from torcs_lerobot.envs.torcs_env import AUX_NAMES
+    from torcs_recording.cli import main
+    from torcs_recording.store import read_recording_info
+
+    root = tmp_path / "pass_left"
+    args = ["--task", "pass_left", "--episodes", "1", "--image-size", "32x48", "--perturb-steer", "0.05"]
+    assert main([*args, "--root", str(root), "--repo-id", "local/perturbed"]) == 0
+    assert read_recording_info(root)["perturb_steer"] == 0.05
+    frames = LeRobotDataset("local/perturbed", root=root).hf_dataset.with_format("numpy")
+    state, action = np.stack(frames["observation.state"]), np.stack(frames["action"])
+    driven = state[1:, AUX_NAMES.index("steer_t-1")]
+    offset = driven - action[:-1, 0]
+    assert 0.02 < offset.std() < 0.08 and abs(offset.mean()) < 0.03  # the noise, around the intended action
+    np.testing.assert_allclose(state[1:, AUX_NAMES.index("accel_t-1")], action[:-1, 1], atol=1e-6)  # accel as is
+    assert main([*args[:-2], "--perturb-steer", "2", "--root", str(tmp_path / "x")]) == 2  # out of range: refused

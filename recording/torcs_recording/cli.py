@@ -48,6 +48,14 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--expert", help="scripted (default, privileged), keyboard or gamepad (a person)")
     parser.add_argument("--seed", type=int, default=0, help="first scenario seed; failed episodes move to the next")
     parser.add_argument("--image-size", help="HEIGHTxWIDTH of the camera (default 110x200)")
+    parser.add_argument(
+        "--perturb-steer",
+        type=float,
+        default=0.0,
+        metavar="STD",
+        help="drive with Gaussian noise of this std on the expert's steering, storing the action it "
+        "intended (DART, Laskey et al. 2017: demonstrations of recovering from drift; default 0)",
+    )
     parser.add_argument("--resume", action="store_true", help="add to the dataset at --root (repairs it first)")
     parser.add_argument("--push", action="store_true", help="push the dataset when done (see --mirror/--git-url)")
     where = parser.add_mutually_exclusive_group()
@@ -69,6 +77,8 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         raise RecordError(f"bad --frames {args.frames}: give at least 1 (or leave it out for the task's default)")
     if args.seed < 0:
         raise RecordError(f"bad --seed {args.seed}: seeds are >= 0")
+    if not 0.0 <= args.perturb_steer <= 1.0:
+        raise RecordError(f"bad --perturb-steer {args.perturb_steer}: give a std in [0, 1] (steering spans -1..1)")
     args.repo_id = args.repo_id or f"local/torcs_{args.task}"
     try:
         check_repo_id(args.repo_id)
@@ -281,6 +291,7 @@ def record(args: argparse.Namespace, stop: StopBetweenFrames) -> int:
             args.image_size,
             backend_kwargs,
             camera=args.camera,
+            perturb_steer=args.perturb_steer,
         )
     except ValueError as error:
         raise RecordError(str(error).splitlines()[0]) from None
@@ -359,6 +370,7 @@ def recording_settings(args: argparse.Namespace) -> dict:
         "task": args.task, "task_text": args.spec.description, "label_names": list(args.spec.labels),
         "fps": args.fps, "frames": args.frames,
         "image_size": list(args.image_size), "backend": args.backend, "expert": args.expert, "camera": args.camera,
+        "perturb_steer": args.perturb_steer,
         "track": args.spec.track, "control_steps_per_frame": control_steps_per_frame(args.fps), "codec": VIDEO_CODEC,
         "discarded": [],
     }  # fmt: skip

@@ -66,6 +66,10 @@ class EpisodeRecorder:
     image_size: tuple[int, int] = (110, 200)
     backend_kwargs: dict = field(default_factory=dict)
     camera: str = "ours"
+    # DART (Laskey et al. 2017): the steering driven is the expert's plus N(0, perturb_steer^2), seeded by
+    # the episode's seed; the frame stores the action the expert intended, so that a policy learns from
+    # states off the expert's own line how it gets back (behaviour cloning's covariate shift).
+    perturb_steer: float = 0.0
     timings: Timings = field(default_factory=Timings)
 
     def __post_init__(self) -> None:
@@ -101,6 +105,7 @@ class EpisodeRecorder:
         self.driver.reset(scenario, view)
         views, failure, text = [view], "", family_text(self.task)  # the family only: the side is the label's
         low, high = self.env.action_space.low, self.env.action_space.high
+        noise = np.random.default_rng(seed)
         for _ in range(self.frames):
             image = self._timed("rendering", self.env.render)
             control = self._timed("expert", self.driver.act, view)
@@ -110,7 +115,10 @@ class EpisodeRecorder:
             )
             self._timed("encoding", store.add_frame, frame.as_lerobot())
             on_frame()
-            observation, _, terminated, truncated, info = self._timed("simulation", self.env.step, action)
+            driven = action.copy()
+            if self.perturb_steer:
+                driven[0] = np.clip(action[0] + noise.normal(0.0, self.perturb_steer), low[0], high[0])
+            observation, _, terminated, truncated, info = self._timed("simulation", self.env.step, driven)
             view = DrivingView.from_state(info["state"], view.track)
             views.append(view)
             if terminated or truncated:
@@ -134,6 +142,7 @@ class EpisodeRecorder:
             "expert": self.expert,
             "camera": self.camera,
             "frames": self.frames,
+            "perturb_steer": self.perturb_steer,
             "scenario": scenario.name,
         }
         if self.task == "mixed":
