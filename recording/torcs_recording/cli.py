@@ -29,8 +29,10 @@ from torcs_recording.errors import RecordError
 # Settings a resumed dataset shares with the run that continues it: key in meta/torcs_recording.json
 # -> option. Left out with --resume, they are the dataset's; given, they must match it.
 RESUME_SETTINGS = {"task": "--task", "backend": "--backend", "expert": "--expert", "camera": "--camera",
-                   "frames": "--frames", "fps": "--fps", "image_size": "--image-size"}  # fmt: skip
-DEFAULTS = {"backend": "embedded", "expert": "scripted", "camera": "ours", "image_size": "110x200"}
+                   "frames": "--frames", "fps": "--fps", "image_size": "--image-size",
+                   "perturb_steer": "--perturb-steer"}  # fmt: skip
+DEFAULTS = {"backend": "embedded", "expert": "scripted", "camera": "ours", "image_size": "110x200",
+            "perturb_steer": 0.0}  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -77,7 +79,7 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         raise RecordError(f"bad --frames {args.frames}: give at least 1 (or leave it out for the task's default)")
     if args.seed < 0:
         raise RecordError(f"bad --seed {args.seed}: seeds are >= 0")
-    if not 0.0 <= args.perturb_steer <= 1.0:
+    if args.perturb_steer is not None and not 0.0 <= args.perturb_steer <= 1.0:
         raise RecordError(f"bad --perturb-steer {args.perturb_steer}: give a std in [0, 1] (steering spans -1..1)")
     args.repo_id = args.repo_id or f"local/torcs_{args.task}"
     try:
@@ -125,8 +127,10 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         "fps": args.spec.fps,
     }
     for key, option in RESUME_SETTINGS.items():
-        # (a dataset recorded before --camera existed shows our camera; other settings it lacks are not checked)
-        given, before = getattr(args, key), recorded.get(key, "ours" if key == "camera" and recorded else None)
+        # (a dataset recorded before --camera or --perturb-steer existed was recorded with our camera and
+        # without perturbation; other settings it lacks are not checked)
+        legacy = {"camera": "ours", "perturb_steer": 0.0}.get(key) if recorded else None
+        given, before = getattr(args, key), recorded.get(key, legacy)
         if key == "image_size" and before is not None:
             before = tuple(before)
         if given is not None and before is not None and given != before:
