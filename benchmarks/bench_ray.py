@@ -17,6 +17,7 @@ alternate local and Ray, and the medians are compared. This machine has 2 cores:
 from __future__ import annotations
 
 import itertools
+import json
 import os
 import shutil
 import statistics
@@ -96,23 +97,36 @@ def measure(make_ray, policy, batch_of) -> dict:
     }  # fmt: skip
 
 
-def run() -> dict:
+def measure_mode(mode: str) -> dict:
+    """One configuration, in a process of its own: Ray keeps one cluster's credentials per process."""
     register_third_party_plugins()
     torch.set_num_threads(1)
     policy, preprocessor, postprocessor = load_policy(preset_policy())
     batch_of = Batcher(preprocessor, torch.device("cpu"))
     args = (policy, preprocessor, postprocessor, ENV, NUM_ENVS, False)
-    results = {"one_node": measure(lambda: RayRollouts(*args, workers=WORKERS), policy, batch_of)}
-    disconnect()
-    folder = Path(tempfile.mkdtemp(prefix="bench-ray-"))
-    cluster = LocalCluster(folder, nodes=2, cpus_per_node=1)
+    if mode == "one_node":
+        try:
+            return measure(lambda: RayRollouts(*args, workers=WORKERS), policy, batch_of)
+        finally:
+            disconnect()
+    cluster = LocalCluster(Path(tempfile.mkdtemp(prefix="bench-ray-")), nodes=2, cpus_per_node=1)
     try:
         with cluster.driver_environment():
-            make_ray = lambda: RayRollouts(*args, address=cluster.address, workers=WORKERS)
-            results["two_nodes"] = measure(make_ray, policy, batch_of)
-            disconnect()
+            try:
+                return measure(lambda: RayRollouts(*args, address=cluster.address, workers=WORKERS), policy, batch_of)
+            finally:
+                disconnect()
     finally:
         cluster.stop()
+
+
+def run() -> dict:
+    preset_policy()  # trained once, before the measurements
+    results = {}
+    for mode in ("one_node", "two_nodes"):
+        out = subprocess.run([sys.executable, "-m", "benchmarks.bench_ray", mode], check=True, capture_output=True,
+                             text=True, cwd=ROOT)  # fmt: skip
+        results[mode] = json.loads(out.stdout.strip().splitlines()[-1])
     overhead = results["one_node"]["ray_overhead"]
     return {
         **results,
@@ -127,3 +141,7 @@ def run() -> dict:
         "measured": "local make_vector_env (torcs) against RayRollouts on the same policy, specs and env count, "
         "rounds alternated, medians; ratios only compare within this run",
     }
+
+
+if __name__ == "__main__":
+    print(json.dumps(measure_mode(sys.argv[1])))
