@@ -206,3 +206,47 @@ def test_without_ray_one_line_says_how_to_install(pass_datasets, tmp_path):  # n
         assert result.returncode != 0
         last = result.stderr.strip().splitlines()[-1]
         assert "=ray needs Ray" in last and last.endswith("pip install 'torcs-lerobot[ray]' (or: pip install ray)")
+
+
+def test_a_call_that_never_answers_is_driven_again_elsewhere(tmp_path):
+    """The pool never hangs: a call past task_timeout_s counts as lost (its actor is killed) and its chunk
+    goes to another actor. The work is a stand-in that hangs once; the pool is the real one."""
+    script = f"""
+import json, os, sys, time
+from pathlib import Path
+from torcs_lerobot.cluster.pool import WorkerPool
+from torcs_lerobot.cluster.runtime import connect, disconnect
+
+class HangsOnce:
+    def work(self, chunk):
+        flag = Path({str(tmp_path / "hung")!r})
+        if chunk == 3 and not flag.exists():
+            flag.write_text(str(os.getpid()))
+            time.sleep(3600)
+        return chunk * 10
+
+    def close(self):
+        pass
+
+connect(None, num_cpus=2)
+pool = WorkerPool(HangsOnce, 2, cpus_per_worker=0.5, task_timeout_s=5)
+start = time.monotonic()
+results = pool.map("work", list(range(6)))
+print(json.dumps({{"results": results, "retried": pool.stats.retried_chunks, "lost": pool.stats.lost_workers,
+                  "seconds": time.monotonic() - start}}))
+pool.close()
+disconnect()
+"""
+    folder = Path(tempfile.mkdtemp(prefix="ray-"))
+    env = {**os.environ, "RAY_TMPDIR": str(folder)}
+    env.pop("RAY_AUTH_TOKEN_PATH", None)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+    assert out.returncode == 0, out.stderr[-3000:]
+    report = json.loads(out.stdout.strip().splitlines()[-1])
+    assert report["results"] == [0, 10, 20, 30, 40, 50]
+    assert report["retried"] == 1 and report["lost"] == 1 and report["seconds"] < 120
+    hung = int((tmp_path / "hung").read_text())
+    time.sleep(1)
+    assert not Path(f"/proc/{hung}").exists() or "Z" in (Path(f"/proc/{hung}") / "stat").read_text().split()[2]
+    assert not processes_of(folder)
+    shutil.rmtree(folder, ignore_errors=True)
