@@ -55,11 +55,20 @@ TORCS_EPISODES = int(os.environ.get("LEARNING_TORCS_EPISODES", 50))  # per code 
 BC_STEPS, BC_LR = 2000, 1e-3  # as the adversarial presets' BC initialisation
 # BC: torcs_bc through stock lerobot-train, the same network and steps as the presets' BC initialisation
 BC = (*POLICY_NETS, f"--steps={BC_STEPS}", f"--policy.optimizer_lr={BC_LR}")
+# Traffic's SCR inputs (the pass preset's trackPos, angle and 36 opponent sectors, and the 19 range finders)
+TRAFFIC_SENSORS = ("trackPos", "angle", *(f"track_{i}" for i in range(19)), *(f"opponents_{i}" for i in range(36)))
+# BC traffic as chosen on training seeds 9000-9009 (docs/training.md, "BC in traffic"): DART-style
+# demonstrations (steering noise of std 0.1 while recording, the intended action stored), the SCR inputs
+# and 6,000 steps.
+BC_TRAFFIC = (*POLICY_NETS, "--steps=6000", f"--policy.optimizer_lr={BC_LR}",
+              f"--policy.state_sensors=[{','.join(TRAFFIC_SENSORS)}]")  # fmt: skip
+# Runs whose demonstrations are recorded with `torcs-record --perturb-steer` (a dataset of their own).
+PERTURB_STEER = {"bc_traffic": 0.1, "infogail_traffic": 0.1}
 # run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
 # of its name (torcs_lerobot/training/presets/<name>.json; docs/training.md, "Presets", says why each
 # holds what it holds).
 RUNS = {
-    "bc_traffic": ("torcs_bc", "traffic", BC),
+    "bc_traffic": ("torcs_bc", "traffic", BC_TRAFFIC),
     "bc_mixed": ("torcs_bc", "mixed", BC),
     **{name: (None, None, ()) for name in available_presets()},
 }
@@ -113,13 +122,14 @@ def run_spec(name: str) -> tuple[str, str, dict | tuple]:
     return preset["policy"]["type"], preset["env"]["task"], preset
 
 
-def demonstrations(family: str) -> list[Path]:
+def demonstrations(family: str, perturb_steer: float = 0.0) -> list[Path]:
     """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0) and again
-    when the code that records them changed (demo_fingerprint, kept beside each dataset)."""
+    when the code that records them changed (demo_fingerprint, kept beside each dataset); with
+    `perturb_steer`, recorded DART-style (`torcs-record --perturb-steer`) into datasets of their own."""
     roots, fingerprint = [], demo_fingerprint()
     episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
     for task in DEMOS[family]:
-        root = WORK / "datasets" / f"{task}_{episodes}"
+        root = WORK / "datasets" / (f"{task}_{episodes}" + (f"_perturb{perturb_steer:g}" if perturb_steer else ""))
         info, recorded_with = root / "meta" / "info.json", root.parent / f"{root.name}.fingerprint"
         if (
             not info.exists()
@@ -130,7 +140,7 @@ def demonstrations(family: str) -> list[Path]:
             shutil.rmtree(root, ignore_errors=True)
             root.parent.mkdir(parents=True, exist_ok=True)
             _console("torcs-record", "--task", task, "--episodes", str(episodes),
-                     "--image-size", f"{IMAGE[0]}x{IMAGE[1]}",
+                     "--image-size", f"{IMAGE[0]}x{IMAGE[1]}", "--perturb-steer", str(perturb_steer),
                      "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
             recorded_with.write_text(fingerprint)
         roots.append(root)
@@ -140,7 +150,7 @@ def demonstrations(family: str) -> list[Path]:
 def train(name: str, seed: int, out: Path) -> float:
     """Train run `name` with training seed `seed` into `out`; returns the wall-clock minutes."""
     policy_type, family, spec = run_spec(name)
-    roots = demonstrations(family)
+    roots = demonstrations(family, PERTURB_STEER.get(name, 0.0))
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     if policy_type == "torcs_bc":
@@ -202,6 +212,7 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     return {
         "training_minutes": minutes, "iterations": last.get("iteration"),
         "demonstrations_per_setting": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES),
+        "demonstrations_perturb_steer": PERTURB_STEER.get(name, 0.0),
         "episodes_trained": last.get("episodes"), "last_training_row": last,
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
         "per_code": {c: _summary(s) for c, s in report["per_code"].items()},
