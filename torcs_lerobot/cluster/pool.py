@@ -26,7 +26,6 @@ POLL_S = 1.0  # how often a waiting map looks at its calls' deadlines
 class PoolStats:
     retried_chunks: int = 0  # chunks handed to another actor after theirs was lost
     lost_workers: int = 0
-    started_workers: int = 0
 
 
 class WorkerPool:
@@ -66,7 +65,6 @@ class WorkerPool:
                 log.warning("a Ray rollout worker failed to start: %s", error)
                 continue
             self.workers.append(ready[ref])
-            self.stats.started_workers += 1
         for ref in late:
             log.warning("a Ray rollout worker did not start within %.0f s (no room on the cluster?)", timeout_s)
             self.ray.kill(ready[ref])

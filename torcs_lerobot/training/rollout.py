@@ -18,6 +18,7 @@ from functools import partial
 import gymnasium as gym
 import numpy as np
 import torch
+from lerobot_policy_torcs.common.config import ACTION_DIM
 
 from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.envs.vector import make_vector_env as make_torcs_vector_env
@@ -26,7 +27,6 @@ from torcs_lerobot.training.buffer import IMAGE_KEY, Path
 
 LOCAL_VECTORIZATIONS = ("torcs", "async", "sync")
 VECTORIZATIONS = (*LOCAL_VECTORIZATIONS, "ray")  # ray: training/ray_rollouts.py, actors holding local ones
-ACTION_DIM = 3  # steer, accel, brake
 # act(observations (N, ...) under policy keys, latents (N, K) or None, started (N,) bool, noise (N, 3)
 # standard normal) -> (actions, latents)
 Act = Callable[[dict[str, np.ndarray], np.ndarray | None, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray | None]]

@@ -14,7 +14,12 @@ import numpy as np
 import torch
 from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import TransitionKey
-from lerobot.processor import PolicyProcessorPipeline, ProcessorStep, ProcessorStepRegistry
+from lerobot.processor import (
+    ObservationProcessorStep,
+    PolicyProcessorPipeline,
+    ProcessorStep,
+    ProcessorStepRegistry,
+)
 from lerobot.processor.factory import make_default_policy_processor_steps, make_policy_processor_pipelines
 
 from lerobot_policy_torcs.common.config import SENSORS_KEY, STATE_KEY, TorcsPolicyConfig
@@ -53,19 +58,16 @@ class KeepDeclaredInputsStep(ProcessorStep):
 
 @ProcessorStepRegistry.register(APPEND_SENSORS)
 @dataclass
-class AppendSensorsToStateStep(ProcessorStep):
+class AppendSensorsToStateStep(ObservationProcessorStep):
     """Append the normalised observation.sensors columns `indices` to observation.state and drop the
     rest of observation.sensors, so that every network reads one auxiliary vector (`state_sensors`)."""
 
     indices: list[int] = field(default_factory=list)
 
-    def __call__(self, transition: dict) -> dict:
-        out = dict(transition)
-        observation = dict(out[TransitionKey.OBSERVATION])
+    def observation(self, observation: dict) -> dict:
         sensors = observation.pop(SENSORS_KEY)
         observation[STATE_KEY] = torch.cat([observation[STATE_KEY], sensors[..., self.indices]], dim=-1)
-        out[TransitionKey.OBSERVATION] = observation
-        return out
+        return observation
 
     def get_config(self) -> dict[str, Any]:
         return {"indices": list(self.indices)}
@@ -83,20 +85,17 @@ class AppendSensorsToStateStep(ProcessorStep):
 
 @ProcessorStepRegistry.register(HOLD_STATE_COLUMNS)
 @dataclass
-class HoldStateColumnsStep(ProcessorStep):
+class HoldStateColumnsStep(ObservationProcessorStep):
     """Set the normalised observation.state columns `columns` to 0 (their demonstration mean): inputs a
     policy must not read (`previous_actions=false`), kept in place so that the state's size is unchanged."""
 
     columns: list[int] = field(default_factory=list)
 
-    def __call__(self, transition: dict) -> dict:
-        out = dict(transition)
-        observation = dict(out[TransitionKey.OBSERVATION])
+    def observation(self, observation: dict) -> dict:
         state = observation[STATE_KEY].clone()
         state[..., self.columns] = 0.0
         observation[STATE_KEY] = state
-        out[TransitionKey.OBSERVATION] = observation
-        return out
+        return observation
 
     def get_config(self) -> dict[str, Any]:
         return {"columns": list(self.columns)}
