@@ -115,6 +115,8 @@ class RayRollouts:
         self.pool = WorkerPool(RolloutWorker, workers, (files, env, self.envs_per_worker, causal),
                                cpus_per_worker=cpus_per_worker, task_timeout_s=task_timeout_s)  # fmt: skip
         self.wire: dict = {}  # what crossed in the last collect (metrics rows carry it)
+        self._counted_actors: tuple[int, ...] = ()
+        self._nodes = 0
         log.info("Ray rollouts: %d workers x %d envs", len(self.pool.workers), self.envs_per_worker)
 
     def collect(self, specs: list[EpisodeSpec]) -> list[RolloutPath]:
@@ -126,7 +128,7 @@ class RayRollouts:
         results = self.pool.map("rollout", chunks, weights_ref)
         received = [item for chunk in results for item in chunk]
         # The weights cross to each node once (its actors share its object store), the specs to each call.
-        nodes = len(set(self.pool.call_all("node")))
+        nodes = self._node_count()
         self.wire = {"ray_bytes_sent": len(weights) * nodes + sum(map(len, chunks)),
                      "ray_bytes_received": sum(len(data) + len(meta) for data, meta in received),
                      "ray_retried_chunks": self.pool.stats.retried_chunks - retried,
@@ -134,6 +136,13 @@ class RayRollouts:
         if len(self.pool.workers) < self.pool.size:  # replace lost workers where the cluster has room
             self.pool.replenish(timeout_s=10.0)
         return [path_from_wire(data, meta) for data, meta in received]
+
+    def _node_count(self) -> int:
+        """Nodes the pool's actors are on, asked again only when the pool's actors changed."""
+        actors = tuple(map(id, self.pool.workers))
+        if actors != self._counted_actors:
+            self._counted_actors, self._nodes = actors, len(set(self.pool.call_all("node")))
+        return self._nodes
 
     def close(self) -> None:
         self.pool.close()
