@@ -187,6 +187,33 @@ def test_adversarial_api(policy_type, dataset, raw_batch):
     assert all(not (a & b) for i, a in enumerate(ids) for b in ids[i + 1 :])  # disjoint groups
 
 
+@pytest.mark.parametrize("policy_type", ["gail", "infogail"])
+def test_fisher_from_the_mean_jacobians_is_the_kl_hessian(policy_type, dataset, raw_batch):
+    """TRPO's cheap Fisher-vector product (two matrix products on the mean's per-step Jacobians)
+    equals the double backward of the mean KL, on the real networks, log_std included."""
+    from torcs_lerobot.training.fisher import gaussian_fisher_product, mean_jacobians
+    from torcs_lerobot.training.trpo import kl_hessian_product
+
+    policy, preprocessor, _ = build(policy_type, dataset)
+    batch = preprocessor(clone(raw_batch))
+    batch = {k: v[:6] for k, v in batch.items() if isinstance(v, torch.Tensor)}
+    latent = policy.sample_latent(6)
+    with torch.no_grad():
+        policy.log_std.copy_(torch.tensor([-3.0, -2.0, -1.0]))  # a different variance per dimension
+        old = policy.action_distribution(batch, latent)
+    params = policy.actor_parameters()
+    kl = torch.distributions.kl_divergence(old, policy.action_distribution(batch, latent)).mean()
+    reference = kl_hessian_product(kl, params)
+    product = gaussian_fisher_product(mean_jacobians(policy, batch, latent), policy.log_std)
+    torch.manual_seed(1)
+    for _ in range(2):
+        v = torch.randn(sum(p.numel() for p in params))
+        expected, got = reference(v), product(v)
+        assert got.shape == expected.shape
+        assert torch.allclose(got, expected, rtol=1e-3, atol=1e-6 * float(expected.abs().max()))
+        assert float((got - expected).norm() / expected.norm()) < 1e-4
+
+
 def test_weight_clipping_and_critic_learns_to_separate(dataset, raw_batch):
     policy, preprocessor, _ = build("gail", dataset, critic_clip=0.05)
     batch = preprocessor(clone(raw_batch))

@@ -35,6 +35,7 @@ from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, 
 from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
 from torcs_lerobot.training.factory import Batcher, build_policy
+from torcs_lerobot.training.fisher import gaussian_fisher_product, mean_jacobians
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.metrics import MetricsLog, PhaseTimes, log_episodes
 from torcs_lerobot.training.optim import step
@@ -49,10 +50,13 @@ from torcs_lerobot.training.rollout import (
     next_training_seed,
     rollout_seeds,
 )
-from torcs_lerobot.training.trpo import trpo_step
+from torcs_lerobot.training.trpo import kl_hessian_product, trpo_step
 
 log = logging.getLogger(__name__)
 CHUNK = 256  # steps per forward pass when scoring whole paths
+# The Fisher from explicit Jacobians of the mean when they hold at most this many floats (1 GiB); a
+# bigger actor (e.g. trunk_channels=256 on a GPU) uses the double backward.
+JACOBIAN_MAX_FLOATS = 2**28
 
 
 def train_adversarial(cfg: TorcsTrainConfig) -> Path:
@@ -298,18 +302,22 @@ def update_policy(policy, optimizer, batch, latent, advantages, loop, rng, imita
         surrogate = (ratio * advantages).mean() + loop.entropy_coef * current.entropy().mean() - bc_penalty()
         return surrogate, kl_divergence(old, current).mean()
 
-    # The Fisher-vector products run on a subsample of the steps (the line search checks them all).
+    # The Fisher-vector products run on a subsample of the steps (the line search checks them all),
+    # from the mean's Jacobians on them where those fit in JACOBIAN_MAX_FLOATS (exact, and cheaper: fisher.py).
     size = max(1, int(loop.fisher_fraction * len(action)))
     rows = torch.as_tensor(rng.choice(len(action), size=size, replace=False))
     fisher_batch = {key: value[rows] for key, value in batch.items() if torch.is_tensor(value)}
     fisher_latent = None if latent is None else latent[rows]
-    with torch.no_grad():
-        fisher_old = policy.action_distribution(fisher_batch, fisher_latent)
+    parameters = policy.actor_parameters()
+    if size * action.shape[1] * sum(p.numel() for p in parameters) <= JACOBIAN_MAX_FLOATS:
+        fisher = gaussian_fisher_product(mean_jacobians(policy, fisher_batch, fisher_latent), policy.log_std)
+    else:
+        with torch.no_grad():
+            fisher_old = policy.action_distribution(fisher_batch, fisher_latent)
+        fisher_kl = kl_divergence(fisher_old, policy.action_distribution(fisher_batch, fisher_latent)).mean()
+        fisher = kl_hessian_product(fisher_kl, parameters)
 
-    def fisher_kl() -> torch.Tensor:
-        return kl_divergence(fisher_old, policy.action_distribution(fisher_batch, fisher_latent)).mean()
-
-    update = trpo_step(policy.actor_parameters(), objective, loop.trpo, fisher_kl)
+    update = trpo_step(parameters, objective, loop.trpo, fisher)
     return info | {"trpo_accepted": update.accepted, "trpo_step": update.step_fraction, "kl": update.kl}
 
 
@@ -333,6 +341,7 @@ def path_metrics(paths, scored, gamma: float, k: int) -> dict:
     dist = np.array([p.dist_raced for p in paths])
     row = {
         "success_rate": float(np.mean([p.is_success for p in paths])),
+        "success_own_sides_rate": float(np.mean([p.is_success_own_sides for p in paths])),
         "dist_mean": float(dist.mean()), "dist_std": float(dist.std()),
         "length_mean": float(np.mean([len(p) for p in paths])),
         "return_discounted": float(np.mean([discounted_sum(s["terms"].total, gamma) for s in scored])),

@@ -70,20 +70,35 @@ def conjugate_gradient(
     return x
 
 
+FisherProduct = Callable[[torch.Tensor], torch.Tensor]
+
+
+def kl_hessian_product(kl: torch.Tensor, params: Sequence[nn.Parameter]) -> FisherProduct:
+    """v -> (Hessian of `kl` at the current parameters) v by double backward: works for any policy,
+    at the cost of a backward pass through the whole network per product."""
+    kl_grad = flat_grad(kl, params, create_graph=True)
+
+    def product(v: torch.Tensor) -> torch.Tensor:
+        grads = torch.autograd.grad(kl_grad @ v, params, retain_graph=True, allow_unused=True)
+        return torch.cat([(torch.zeros_like(p) if g is None else g).reshape(-1) for g, p in zip(grads, params)])
+
+    return product
+
+
 def trpo_step(
     params: Sequence[nn.Parameter],
     objective: Callable[[], tuple[torch.Tensor, torch.Tensor]],
     config: TrpoConfig,
-    fisher_kl: Callable[[], torch.Tensor] | None = None,
+    fisher_product: FisherProduct | None = None,
 ) -> TrpoStats:
     """One TRPO update of `params`, maximising the surrogate under mean KL <= max_kl.
 
     `objective()` gives (surrogate, kl) at the current parameters from one evaluation of the policy
     (the line search needs both at each trial step): the objective (e.g. mean ratio * advantage +
     entropy bonus) and the mean KL(old || current), which is 0 with zero gradient at the start.
-    `fisher_kl` is the KL the Fisher-vector products differentiate, when it should be cheaper than
-    the full one (a subsample of the steps, as rllab and modular_rl do); the line search always checks
-    the full KL.
+    `fisher_product` is v -> F v, undamped, when there is a cheaper one than the double backward of
+    the full KL (on a subsample of the steps, as rllab and modular_rl do, or fisher.gaussian_fisher_product);
+    the line search always checks the full KL.
     """
     params = list(params)
     old_params = get_flat(params)
@@ -93,13 +108,10 @@ def trpo_step(
     if not torch.isfinite(gradient).all() or gradient.abs().max() == 0:
         return TrpoStats(False, 0.0, 0.0, 0.0)
 
-    kl_grad = flat_grad(fisher_kl() if fisher_kl is not None else objective()[1], params, create_graph=True)
+    undamped = fisher_product if fisher_product is not None else kl_hessian_product(objective()[1], params)
 
     def fvp(v: torch.Tensor) -> torch.Tensor:
-        """Damped Fisher-vector product: the Hessian of the KL times v (kl_grad's graph is reused)."""
-        grads = torch.autograd.grad(kl_grad @ v, params, retain_graph=True, allow_unused=True)
-        flat = torch.cat([(torch.zeros_like(p) if g is None else g).reshape(-1) for g, p in zip(grads, params)])
-        return flat + config.damping * v
+        return undamped(v) + config.damping * v
 
     direction = conjugate_gradient(fvp, gradient, config.cg_iters)
     shs = 0.5 * (direction @ fvp(direction))
