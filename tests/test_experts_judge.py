@@ -1,5 +1,7 @@
 """judge_episode rejects drivers that crash, dawdle or use the wrong side; behaviour_of names the side used."""
 
+import dataclasses
+
 import pytest
 
 from torcs_lerobot.episodes import behaviour_of, judge_episode
@@ -78,3 +80,18 @@ def test_the_wrong_side_fails_and_is_reported(asked, driven):
 def test_judge_needs_views():
     with pytest.raises(ValueError, match="views"):
         judge_episode("pass_left", make_scenario("pass_left", 0), [])
+
+
+def test_mixed_judged_on_the_sides_the_driver_chose():
+    """A mixed run done on other sides than its scenario states fails as asked, and succeeds judged on
+    the sides it chose; a crash fails both ways."""
+    scenario, views = drive(make_expert("scripted", "mixed"), "mixed", seed=0)
+    assert judge_episode("mixed", scenario, views).success
+    flipped = {"pass_left": "pass_right", "pass_right": "pass_left", "turn_inside": "turn_outside",
+               "turn_outside": "turn_inside"}  # fmt: skip
+    other = dataclasses.replace(scenario, subtasks=tuple(flipped[s] for s in scenario.subtasks))
+    stated = judge_episode("mixed", other, views)
+    assert not stated.success and "passed on the" in stated.reason
+    assert judge_episode("mixed", other, views, stated_sides=False).success
+    scenario, views = drive(Rammer(), "mixed")
+    assert not judge_episode("mixed", scenario, views, stated_sides=False).success

@@ -11,7 +11,9 @@ for a collision or damage, leaving the track, stalling or driving backwards.
 
 `task` names the family ("pass", "turn", ...), never the side: a policy must not be told the latent
 code it is meant to show. The side asked for (`pass_left`) only decides what `info["is_success"]`
-judges; `info["behaviour"]` says which side the episode actually showed. `info["state"]` carries the
+judges; `info["behaviour"]` says which side the episode actually showed, and
+`info["is_success_own_sides"]` whether it did the whole task on the sides it chose (for `mixed`,
+whose scenarios state a side per sub-task; elsewhere it equals `is_success`). `info["state"]` carries the
 privileged per-step record (every car's pose, the sensors, events) as plain values, so the judge,
 the recorder and the online loop work through async vector envs (`DrivingView.from_state`).
 """
@@ -248,17 +250,23 @@ class TorcsEnv(gym.Env):
             "state": state,
             "failures": failures,
             "is_success": False,
+            "is_success_own_sides": False,
             "behaviour": -1,
         }
         if ended:
             if self._outcome is None:  # judged once, even if a caller steps on past the end
                 self._outcome = self._judge()
-            info["is_success"], info["behaviour"] = self._outcome
+            info["is_success"], info["is_success_own_sides"], info["behaviour"] = self._outcome
         return info
 
-    def _judge(self) -> tuple[bool, int]:
-        """Judge the episode that just ended from its states, as any consumer of `info` would."""
+    def _judge(self) -> tuple[bool, bool, int]:
+        """Judge the episode that just ended from its states, as any consumer of `info` would: as
+        asked, and on the sides the episode chose (they differ only where the scenario states sides
+        that no policy input shows: `mixed`)."""
         track = self.view.track
         views = [DrivingView.from_state(state, track) for state in self._states]
         outcome = judge_episode(self.asked, self.scenario, views)
-        return outcome.success, outcome.behaviour
+        own_sides = outcome.success
+        if not own_sides and family_of(self.asked) == "mixed":
+            own_sides = judge_episode(self.asked, self.scenario, views, stated_sides=False).success
+        return outcome.success, own_sides, outcome.behaviour

@@ -51,10 +51,14 @@ def _incident(views: list[DrivingView]) -> tuple[int, str] | None:
     return None
 
 
-def judge_episode(task: str, scenario: Scenario, views: list[DrivingView]) -> EpisodeOutcome:
+def judge_episode(
+    task: str, scenario: Scenario, views: list[DrivingView], *, stated_sides: bool = True
+) -> EpisodeOutcome:
     """Success when no collision, damage or off-track happened and every sub-task was done as stated.
 
     A family task ("pass", "turn") accepts either side; `behaviour` says which one the episode showed.
+    `stated_sides=False` judges each sub-task of a sequence (`mixed`) the same way, on the side or
+    lane the episode itself chose: what a policy can be held to when nothing it sees states the sides.
     """
     family = family_of(task)
     traffic = _track_views(views)
@@ -65,6 +69,8 @@ def judge_episode(task: str, scenario: Scenario, views: list[DrivingView]) -> Ep
         return EpisodeOutcome(False, reason, float(traffic[index].s[0] - traffic[0].s[0]), behaviour)
     distance = float(traffic[-1].s[0] - traffic[0].s[0])
     subtasks = task_subtasks(task, scenario)
+    if not stated_sides:
+        subtasks = tuple(family_of(subtask) for subtask in subtasks)
     if not subtasks:
         needed = MIN_LAP_SPEED * (traffic[-1].time - traffic[0].time)
         if distance < needed:

@@ -204,6 +204,9 @@ def format_table(report: dict) -> str:
         lines.append(f"{code:>7} {s['episodes']:>8} {s['success_rate']:>7.2f} {s['dist_mean']:>7.1f} {versus:>10} "
                      f"{s['collision_rate']:>9.2f} {s['off_track_rate']:>9.2f} {s['stalled_rate']:>7.2f} "
                      f"{shown:>17}")  # fmt: skip
+    if report["task"] == "mixed":  # its scenarios state sides that no policy input shows
+        own = ", ".join(f"{code} {s.get('success_own_sides_rate', float('nan')):.2f}" for code, s in rows.items())
+        lines.append(f"success with the sides the driver chose (both sub-tasks done): {own}")
     for key in ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs", "subtask_accuracy_per_frame"):
         if key in report:
             lines.append(f"{key.replace('_', ' ')}: {report[key]:.3f}")

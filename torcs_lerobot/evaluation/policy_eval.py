@@ -56,6 +56,7 @@ class EpisodeResult:
     failures: list[str]
     behaviour: int
     is_success: bool
+    is_success_own_sides: bool  # the same, on the sides the episode chose (mixed: see judge_episode)
     trajectory: list[list[float]] = field(default_factory=list)  # ego world x, y per frame
 
 
@@ -97,7 +98,8 @@ def run_episode(
         trajectory.append(info["state"]["poses"][0, :2].tolist())
         after_step()
     return EpisodeResult(int(seed), code, float(info["dist_raced"]), total, frames, list(info["failures"]),
-                         int(info["behaviour"]), bool(info["is_success"]), trajectory)  # fmt: skip
+                         int(info["behaviour"]), bool(info["is_success"]), bool(info["is_success_own_sides"]),
+                         trajectory)  # fmt: skip
 
 
 def drive_policy(env, policy, batch_of, seed: int, code: int, video: list | None = None) -> EpisodeResult:
@@ -127,6 +129,7 @@ def summarise(episodes: list[EpisodeResult]) -> dict:
         "return_mean": float(np.mean([e.env_return for e in episodes])),
         "frames_mean": float(np.mean([e.frames for e in episodes])),
         "success_rate": float(np.mean([e.is_success for e in episodes])),
+        "success_own_sides_rate": float(np.mean([e.is_success_own_sides for e in episodes])),
         **{f"{kind}_rate": float(np.mean([kind in e.failures for e in episodes])) for kind in FAILURE_KINDS},
     }  # fmt: skip
 

@@ -28,6 +28,7 @@ class Path:
     code: int = -1  # the episode's code (-1: none, or chosen per step by an encoder)
     behaviour: int = -1  # what the judge says the episode showed (info["behaviour"])
     is_success: bool = False  # the judge's verdict on the whole task (info["is_success"])
+    is_success_own_sides: bool = False  # the same on the sides the episode chose (mixed: see judge_episode)
     failures: list[str] = field(default_factory=list)
     dist_raced: float = 0.0
 

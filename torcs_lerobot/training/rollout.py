@@ -229,6 +229,7 @@ def _make_path(steps: list[tuple], terminated: bool, final: dict, spec: EpisodeS
         code=spec.code,
         behaviour=int(_info_at(infos, "behaviour", i, -1)),
         is_success=bool(_info_at(infos, "is_success", i, False)),
+        is_success_own_sides=bool(_info_at(infos, "is_success_own_sides", i, False)),
         failures=list(failures) if failures is not None else [],
         dist_raced=float(_info_at(infos, "dist_raced", i, 0.0)),
     )
