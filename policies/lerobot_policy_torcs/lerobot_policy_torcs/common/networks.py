@@ -31,6 +31,16 @@ class MLP(nn.Sequential):
         super().__init__(*layers)
 
 
+def channels_last(x: torch.Tensor) -> torch.Tensor:
+    """`x` in NHWC memory order, same values and shape: oneDNN's CPU convolutions ran 1.6-1.8x faster
+    on it (forward and backward of the presets' CNN on 560 frames, one thread). Unchanged inside
+    torch.func.vmap (TRPO's per-step Jacobians), which cannot batch NHWC tensors."""
+    try:
+        return x.contiguous(memory_format=torch.channels_last)
+    except RuntimeError:  # "NYI: Tensor.clone(memory_format) inside vmap"
+        return x
+
+
 def output_shape(module: nn.Module, shape: tuple[int, ...]) -> tuple[int, ...]:
     """(C, H, W) of `module`'s output for one input of `shape` (sizes layers built on top of it)."""
     with torch.no_grad():
@@ -65,7 +75,7 @@ class Trunk(nn.Module):
         self.mlp = MLP(flat + aux_dim + latent_dim, hidden_dims, out_dim)
 
     def forward(self, features: torch.Tensor, aux: torch.Tensor, latent: torch.Tensor | None) -> torch.Tensor:
-        x = self.convs(self.encoder(features)).flatten(1)
+        x = self.convs(self.encoder(channels_last(features))).flatten(1)
         parts = [x, aux] if latent is None else [x, aux, latent.to(x.dtype)]
         return self.mlp(torch.cat(parts, dim=1))
 
@@ -111,7 +121,7 @@ class CriticTrunk(nn.Module):
         self, image: torch.Tensor, aux: torch.Tensor, action: torch.Tensor, extra: torch.Tensor | None = None
     ) -> torch.Tensor:
         small = F.interpolate(image, size=self.image_size, mode="bilinear", antialias=True, align_corners=False)
-        parts = [self.convs(small).flatten(1), aux, action.to(aux.dtype)]
+        parts = [self.convs(channels_last(small)).flatten(1), aux, action.to(aux.dtype)]
         if extra is not None:
             parts.append(extra.to(aux.dtype))
         return self.mlp(torch.cat(parts, dim=1))
