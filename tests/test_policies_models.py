@@ -187,6 +187,12 @@ def test_adversarial_api(policy_type, dataset, raw_batch):
     assert all(not (a & b) for i, a in enumerate(ids) for b in ids[i + 1 :])  # disjoint groups
 
 
+def test_brake_log_std_init_sets_the_brake_noise_alone(dataset):
+    policy, _, _ = build("gail", dataset, log_std_init=-3.0, brake_log_std_init=-7.0)
+    assert policy.log_std.tolist() == pytest.approx([-3.0, -3.0, -7.0])
+    assert build("gail", dataset)[0].log_std.tolist() == pytest.approx([-3.0] * 3)
+
+
 @pytest.mark.parametrize("policy_type", ["gail", "infogail"])
 def test_fisher_from_the_mean_jacobians_is_the_kl_hessian(policy_type, dataset, raw_batch):
     """TRPO's cheap Fisher-vector product (two matrix products on the mean's per-step Jacobians)

@@ -166,6 +166,11 @@ class AdversarialConfig(VisualPolicyConfig):
     # Gaussian exploration around the squashed mean: log std per action dimension, learned (at -2 half the
     # pass rollouts left the track).
     log_std_init: float = -3.0
+    # The brake's own starting log std (None: log_std_init). The env clips the brake at 0, so symmetric
+    # noise around a near-zero brake is a one-sided drag of about 0.4 std: at std 0.05 a traffic policy's
+    # rollouts braked 0.02 on average and covered 530-580 m where its mean action drove 710-850 m, so
+    # the loop never met the speeds at which its mean collides.
+    brake_log_std_init: float | None = None
     # select_action returns the mean unless this is true (then it samples and clips to the bounds).
     stochastic_actions: bool = False
     # WGAN critic: gradient penalty weight (Gulrajani et al. 2017); 0 uses weight clipping at +-critic_clip

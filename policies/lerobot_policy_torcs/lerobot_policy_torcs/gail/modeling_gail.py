@@ -24,6 +24,7 @@ from lerobot_policy_torcs.common.networks import CriticTrunk
 from lerobot_policy_torcs.gail.configuration_gail import GAILConfig
 
 ACTION_LOW = (-1.0, 0.0, 0.0)
+BRAKE = 2  # the action's brake dimension (steer, accel, brake)
 ACTION_HIGH = (1.0, 1.0, 1.0)
 
 
@@ -44,7 +45,10 @@ class GAILPolicy(LatentActorMixin, PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self._build_actor()
-        self.log_std = nn.Parameter(torch.full((ACTION_DIM,), float(config.log_std_init)))
+        log_std = torch.full((ACTION_DIM,), float(config.log_std_init))
+        if config.brake_log_std_init is not None:
+            log_std[BRAKE] = float(config.brake_log_std_init)
+        self.log_std = nn.Parameter(log_std)
         self.value_net = make_trunk(config, self.frozen_encoder, 1)
         self.critic = make_critic_trunk(config, 1)
         self.register_buffer("action_low", torch.tensor(ACTION_LOW), persistent=False)
