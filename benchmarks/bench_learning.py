@@ -63,7 +63,7 @@ TRAFFIC_SENSORS = ("trackPos", "angle", *(f"track_{i}" for i in range(19)), *(f"
 BC_TRAFFIC = (*POLICY_NETS, "--steps=6000", f"--policy.optimizer_lr={BC_LR}",
               f"--policy.state_sensors=[{','.join(TRAFFIC_SENSORS)}]")  # fmt: skip
 # Runs whose demonstrations are recorded with `torcs-record --perturb-steer` (a dataset of their own).
-PERTURB_STEER = {"bc_traffic": 0.1, "infogail_traffic": 0.1}
+PERTURB_STEER = {"bc_traffic": 0.1, "gail_traffic": 0.1, "infogail_traffic": 0.1, "causal_infogail_mixed": 0.1}
 # run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
 # of its name (torcs_lerobot/training/presets/<name>.json; docs/training.md, "Presets", says why each
 # holds what it holds).
@@ -84,7 +84,9 @@ TARGETS = {
                       "collision_rate": ("<=", 0.05), "code_behaviour_accuracy": (">=", 0.95)},
     "infogail_traffic": {"dist_vs_experts": (">=", 0.95), "collision_rate": ("<=", 0.02)},
     "bc_traffic": {"dist_vs_experts": (">=", 0.58)},
-    "causal_infogail_mixed": {"success_min_over_codes": (">=", 0.80), "collision_rate": ("<=", 0.05),
+    # mixed's scenarios state a side per sub-task that no policy input shows: the codes, chosen by the
+    # posterior, pick them; success is both sub-tasks done on those sides (the stated ones: reported)
+    "causal_infogail_mixed": {"success_own_sides_min_over_codes": (">=", 0.80), "collision_rate": ("<=", 0.05),
                               "subtask_accuracy_per_frame": (">=", 0.90)},
 }  # fmt: skip
 PAPER = {"infogail_pass": {"posterior_accuracy_expert_pairs": 0.819, "supervised_cnn": 0.908},
@@ -166,18 +168,20 @@ def train(name: str, seed: int, out: Path) -> float:
     return (time.monotonic() - start) / 60
 
 
-def evaluate_on_torcs(name: str, out: Path) -> dict:
-    """torcs-eval of the run's last checkpoint on stock TORCS through our robot (`--backend=torcs`,
-    our camera from TORCS's poses): how what was learnt in the embedded simulator carries over."""
+def evaluate_on_torcs(name: str, out: Path, camera: str = "ours") -> dict:
+    """torcs-eval of the run's last checkpoint on stock TORCS through our robot (`--backend=torcs`;
+    `camera="ours"` renders our camera from TORCS's poses, "torcs" reads TORCS's own pixels): how what
+    was learnt in the embedded simulator carries over."""
     _, family, _ = run_spec(name)
-    eval_dir = out.parent / f"{out.name}_eval_torcs"
+    suffix = "_eval_torcs" + ("_camera" if camera == "torcs" else "")
+    eval_dir = out.parent / f"{out.name}{suffix}"
     _console("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", f"--task={family}",
              f"--episodes={TORCS_EPISODES}", "--expert_episodes=20", "--videos=1", "--backend=torcs",
-             f"--output_dir={eval_dir}", log=out.with_suffix(".eval_torcs.log"))  # fmt: skip
+             f"--camera={camera}", f"--output_dir={eval_dir}", log=out.with_suffix(f".{suffix[1:]}.log"))  # fmt: skip
     report = json.loads((eval_dir / "eval.json").read_text())
     keep = ("code_behaviour_accuracy", "posterior_accuracy_expert_pairs")
     return {
-        "backend": "torcs", "eval_seeds": report["seeds"], "overall": _summary(report["overall"]),
+        "backend": "torcs", "camera": camera, "eval_seeds": report["seeds"], "overall": _summary(report["overall"]),
         "per_code": {c: _summary(s) for c, s in report["per_code"].items()},
         "experts": _summary(report["experts"]["overall"]), **{k: report[k] for k in keep if k in report},
     }  # fmt: skip
@@ -229,6 +233,8 @@ def measures(result: dict) -> dict:
     codes = result.get("per_code", {}).values()
     if codes and all("success_rate" in c for c in codes):
         out["success_min_over_codes"] = min(c["success_rate"] for c in codes)
+    if codes and all("success_own_sides_rate" in c for c in codes):
+        out["success_own_sides_min_over_codes"] = min(c["success_own_sides_rate"] for c in codes)
     overall = result.get("overall", {})
     if "dist_vs_experts" in overall:
         out["dist_vs_experts"] = overall["dist_vs_experts"]
@@ -250,6 +256,15 @@ def _verdicts(name: str, results: dict) -> dict:
     return out
 
 
+def settings_id(name: str) -> str:
+    """A short hash of what run `name` trains with (its preset or arguments and its demonstrations):
+    a row holds only the seeds of its current settings."""
+    _, family, spec = run_spec(name)
+    settings = {"spec": spec, "perturb_steer": PERTURB_STEER.get(name, 0.0),
+                "demonstrations": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)}  # fmt: skip
+    return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:12]
+
+
 def _record(name: str, seed: str, result: dict | None = None) -> dict:
     """Merge one run's result into results/learning.json under a file lock and return every run:
     runs of the suite may go in parallel processes (two at a time on 2 cores), each keeping its
@@ -264,7 +279,11 @@ def _record(name: str, seed: str, result: dict | None = None) -> dict:
             run = runs.setdefault(name, {"seeds": {}})
             policy_type, family, spec = run_spec(name)
             run.update({"type": policy_type, "task": family, "preset" if isinstance(spec, dict) else "args": spec})
-            run["seeds"][seed] = result
+            current = settings_id(name)
+            stale = [s for s, r in run["seeds"].items() if r.get("settings_id", current) != current and s != seed]
+            for old in stale:  # trained with other settings (git history keeps them)
+                del run["seeds"][old]
+            run["seeds"][seed] = result | {"settings_id": current}
             run["targets"] = _verdicts(name, run["seeds"])
             path.write_text(json.dumps(document, indent=2, default=float))
         return runs
@@ -274,6 +293,7 @@ def run() -> dict:
     wanted = os.environ.get("LEARNING_RUNS", "infogail_pass:1,infogail_pass:2,infogail_pass:3")
     eval_only = os.environ.get("LEARNING_EVAL_ONLY") == "1"
     on_torcs = os.environ.get("LEARNING_TORCS_EVAL") == "1"  # also (or, with EVAL_ONLY, only) on stock TORCS
+    torcs_camera = os.environ.get("LEARNING_TORCS_CAMERA_EVAL") == "1"  # the same with TORCS's own pixels
     for item in wanted.split(","):
         name, seed = item.split(":")
         out = WORK / f"{name}_s{seed}"
@@ -282,9 +302,12 @@ def run() -> dict:
         if not eval_only:
             shutil.rmtree(out, ignore_errors=True)
             minutes = train(name, int(seed), out)
-        result = evaluate(name, out, minutes) if not (eval_only and on_torcs and recorded) else recorded
+        on_torcs_only = eval_only and (on_torcs or torcs_camera) and recorded
+        result = recorded if on_torcs_only else evaluate(name, out, minutes)
         if on_torcs:
             result = result | {"torcs": evaluate_on_torcs(name, out)}
+        if torcs_camera:
+            result = result | {"torcs_camera": evaluate_on_torcs(name, out, camera="torcs")}
         _record(name, seed, result)  # keep each result as it lands
     minutes = {name: run_spec(name)[2]["time_limit_min"] for name in available_presets()}
     return {"runs": _record("", ""), "paper": PAPER, "image_size": list(IMAGE), "minutes_per_run": minutes,
