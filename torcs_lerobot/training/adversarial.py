@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch.distributions import kl_divergence
+from torch.distributions import Independent, Normal, kl_divergence
 from tqdm import tqdm
 
 from torcs_lerobot.training.assignment import best_assignment_accuracy
@@ -279,8 +279,10 @@ def update_policy(policy, optimizer, batch, latent, advantages, loop, rng, imita
     """TRPO (the official code's update) or PPO on the surrogate E[ratio * A] + entropy_coef * H, minus
     bc_weight x the BC error on `imitation` (a demonstration batch and its codes) when given."""
     action = batch["action"]
+    # TRPO's first objective is evaluated at the old parameters: its forward pass also gives the old policy.
+    first = policy.action_distribution(batch, latent) if loop.update == "trpo" else None
     with torch.no_grad():
-        old = policy.action_distribution(batch, latent)
+        old = detached(first) if first is not None else policy.action_distribution(batch, latent)
         old_log_prob = old.log_prob(action)
 
     def bc_penalty() -> torch.Tensor:
@@ -297,7 +299,8 @@ def update_policy(policy, optimizer, batch, latent, advantages, loop, rng, imita
 
     def objective() -> tuple[torch.Tensor, torch.Tensor]:
         """(surrogate, mean KL to the old policy) from one forward pass of the actor."""
-        current = policy.action_distribution(batch, latent)
+        nonlocal first
+        current, first = (first, None) if first is not None else (policy.action_distribution(batch, latent), None)
         ratio = torch.exp(current.log_prob(action) - old_log_prob)
         surrogate = (ratio * advantages).mean() + loop.entropy_coef * current.entropy().mean() - bc_penalty()
         return surrogate, kl_divergence(old, current).mean()
@@ -319,6 +322,12 @@ def update_policy(policy, optimizer, batch, latent, advantages, loop, rng, imita
 
     update = trpo_step(parameters, objective, loop.trpo, fisher)
     return info | {"trpo_accepted": update.accepted, "trpo_step": update.step_fraction, "kl": update.kl}
+
+
+def detached(distribution: Independent) -> Independent:
+    """The same Normal policy, cut from the graph (the old policy of an update)."""
+    base = distribution.base_dist
+    return Independent(Normal(base.loc.detach(), base.scale.detach()), distribution.reinterpreted_batch_ndims)
 
 
 def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantages, loop, rng, bc_penalty) -> dict:
