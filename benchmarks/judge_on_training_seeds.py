@@ -1,14 +1,14 @@
 """A policy on training seeds (9000 on by default), to choose settings without touching EVAL_SEEDS.
 
-    python -m benchmarks.judge_on_training_seeds CHECKPOINT TASK [EPISODES] [MAX_FRAMES] [FIRST_SEED]
+    python -m benchmarks.judge_on_training_seeds CHECKPOINT TASK [--episodes N] [--max-frames F] [--first-seed S]
 
 Prints, per code, success as asked, success on the sides the driver chose, distance and collision rate.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
-import sys
 
 import numpy as np
 import torch
@@ -20,10 +20,17 @@ from torcs_lerobot.training.factory import Batcher, load_policy
 
 
 def main() -> None:
-    path, task = sys.argv[1], sys.argv[2]
-    episodes, frames, first = (int(a) for a in (sys.argv[3:] + ["20", "140", "9000"][len(sys.argv[3:]) :])[:3])
-    seeds = list(range(first, first + episodes))
-    assert all(seed in TRAIN_SEEDS for seed in seeds), "training seeds only"
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("checkpoint", help="a pretrained_model folder")
+    parser.add_argument("task", help="the task family the policy drives (pass, turn, mixed, traffic)")
+    parser.add_argument("--episodes", type=int, default=20, help="per code")
+    parser.add_argument("--max-frames", type=int, default=140)
+    parser.add_argument("--first-seed", type=int, default=9000)
+    args = parser.parse_args()
+    path, task, frames = args.checkpoint, args.task, args.max_frames
+    seeds = list(range(args.first_seed, args.first_seed + args.episodes))
+    if not all(seed in TRAIN_SEEDS for seed in seeds):
+        parser.error(f"seeds {seeds[0]}..{seeds[-1]} leave TRAIN_SEEDS {TRAIN_SEEDS}: lower --first-seed or --episodes")
     policy, preprocessor, _ = load_policy(path)
     image = policy.config.input_features.get("observation.image")
     env = make_eval_env(task, frames, tuple(image.shape[1:]), observe_image=image is not None)

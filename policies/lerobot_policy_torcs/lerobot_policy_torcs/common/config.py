@@ -170,7 +170,7 @@ class AdversarialConfig(VisualPolicyConfig):
     # noise around a near-zero brake is a one-sided drag of about 0.4 std: at std 0.05 a traffic policy's
     # rollouts braked 0.02 on average and covered 530-580 m where its mean action drove 710-850 m, so
     # the loop never met the speeds at which its mean collides.
-    brake_log_std_init: float | None = None
+    brake_log_std_init: float | None = None  # -6 in the causal_infogail_mixed preset (docs/training.md)
     # select_action returns the mean unless this is true (then it samples and clips to the bounds).
     stochastic_actions: bool = False
     # WGAN critic: gradient penalty weight (Gulrajani et al. 2017); 0 uses weight clipping at +-critic_clip
