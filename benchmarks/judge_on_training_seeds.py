@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from torcs_lerobot.evaluation.eval_cli import drive_here
-from torcs_lerobot.evaluation.policy_eval import make_eval_env, summarise
+from torcs_lerobot.evaluation.policy_eval import codes_to_drive, make_eval_env, summarise
 from torcs_lerobot.tasks import TRAIN_SEEDS
 from torcs_lerobot.training.factory import Batcher, load_policy
 
@@ -34,8 +34,7 @@ def main() -> None:
     policy, preprocessor, _ = load_policy(path)
     image = policy.config.input_features.get("observation.image")
     env = make_eval_env(task, frames, tuple(image.shape[1:]), observe_image=image is not None)
-    k = getattr(policy.config, "latent_dim", 0)
-    codes = list(range(k)) if k and policy.config.type != "causal_infogail" else [-1]
+    codes = codes_to_drive(policy.config)
     jobs = [(seed, code, False) for code in codes for seed in seeds]
     outcomes = drive_here(env, policy, Batcher(preprocessor, torch.device("cpu")), jobs)
     for code in codes:

@@ -26,6 +26,7 @@ from torcs_lerobot.envs.backends import BACKENDS
 from torcs_lerobot.envs.torcs_env import CAMERAS
 from torcs_lerobot.evaluation.plots import plot_code_trajectories, plot_training_curves
 from torcs_lerobot.evaluation.policy_eval import (
+    codes_to_drive,
     drive_policy,
     expert_pairs,
     expert_results,
@@ -106,7 +107,7 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
     image_size = tuple(image.shape[1:]) if image is not None else (110, 200)
     k = getattr(policy.config, "latent_dim", 0)
     causal = policy.config.type == "causal_infogail"
-    codes = list(range(k)) if k and not causal else [-1]  # the causal encoder picks its own codes
+    codes = codes_to_drive(policy.config)
 
     # 1. The policy on evaluation seeds, once per code.
     family = family_of(cfg.task)

@@ -102,6 +102,13 @@ def run_episode(
                          trajectory)  # fmt: skip
 
 
+def codes_to_drive(config) -> list[int]:
+    """The codes a policy is driven with, each on every seed: its latent codes, or -1 (no code, or the
+    causal encoder, which picks its own per step)."""
+    k = getattr(config, "latent_dim", 0)
+    return list(range(k)) if k and config.type != "causal_infogail" else [-1]
+
+
 def drive_policy(env, policy, batch_of, seed: int, code: int, video: list | None = None) -> EpisodeResult:
     """One deterministic episode (the policy mean) with latent code `code` (-1: the policy's own choice)."""
     k = getattr(policy.config, "latent_dim", 0)

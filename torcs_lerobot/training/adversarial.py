@@ -54,8 +54,8 @@ from torcs_lerobot.training.trpo import kl_hessian_product, trpo_step
 
 log = logging.getLogger(__name__)
 CHUNK = 256  # steps per forward pass when scoring whole paths
-# The Fisher from explicit Jacobians of the mean when they hold at most this many floats (1 GiB); a
-# bigger actor (e.g. trunk_channels=256 on a GPU) uses the double backward.
+# The Fisher from explicit Jacobians of the mean when dense ones would hold at most this many floats
+# (1 GiB; fisher.py stores less); a bigger actor (e.g. trunk_channels=256 on a GPU) uses the double backward.
 JACOBIAN_MAX_FLOATS = 2**28
 
 
@@ -300,7 +300,8 @@ def update_policy(policy, optimizer, batch, latent, advantages, loop, rng, imita
     def objective() -> tuple[torch.Tensor, torch.Tensor]:
         """(surrogate, mean KL to the old policy) from one forward pass of the actor."""
         nonlocal first
-        current, first = (first, None) if first is not None else (policy.action_distribution(batch, latent), None)
+        current = first if first is not None else policy.action_distribution(batch, latent)
+        first = None
         ratio = torch.exp(current.log_prob(action) - old_log_prob)
         surrogate = (ratio * advantages).mean() + loop.entropy_coef * current.entropy().mean() - bc_penalty()
         return surrogate, kl_divergence(old, current).mean()

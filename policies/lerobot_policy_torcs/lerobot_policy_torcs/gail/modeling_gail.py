@@ -24,8 +24,8 @@ from lerobot_policy_torcs.common.networks import CriticTrunk
 from lerobot_policy_torcs.gail.configuration_gail import GAILConfig
 
 ACTION_LOW = (-1.0, 0.0, 0.0)
-BRAKE = 2  # the action's brake dimension (steer, accel, brake)
 ACTION_HIGH = (1.0, 1.0, 1.0)
+BRAKE = 2  # the action's brake dimension (steer, accel, brake)
 
 
 def make_critic_trunk(config: AdversarialConfig, out_dim: int, extra_dim: int = 0) -> CriticTrunk:
