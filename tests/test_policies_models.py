@@ -251,6 +251,30 @@ def test_infogail_posterior_learns_the_codes_and_the_latent_is_fixed_for_eval(da
     assert torch.equal(policy.current_latent, torch.tensor([[0.0, 1.0]] * 3))
 
 
+def test_frames_downsampled_once_score_as_the_full_frames(dataset, raw_batch):
+    """The loop downsamples each frame once for critic and posterior (buffer.downsampled_for_critic);
+    they must read those frames as they read the full ones, up to the uint8 rounding."""
+    from torcs_lerobot.training.buffer import downsampled_for_critic
+    from torcs_lerobot.training.factory import Batcher
+
+    policy, preprocessor, _ = build("infogail", dataset)
+    policy.eval()
+    frames = (raw_batch[IMAGE_KEY] * 255).round().to(torch.uint8).numpy()
+    observations = {IMAGE_KEY: frames, STATE_KEY: raw_batch[STATE_KEY].numpy()}
+    small = downsampled_for_critic(observations, policy.config.critic_image_size)
+    assert small[IMAGE_KEY].shape == (16, 3, 24, 24) and small[IMAGE_KEY].dtype == frames.dtype
+    assert small[STATE_KEY] is observations[STATE_KEY]  # shared, not copied
+    batch_of = Batcher(preprocessor, torch.device("cpu"))
+    full, down = batch_of(observations, raw_batch[ACTION_KEY]), batch_of(small, raw_batch[ACTION_KEY])
+    latent = torch.eye(2)[torch.arange(16) % 2]
+    with torch.no_grad():
+        for score in (lambda b: policy.critic_score(b, b[ACTION_KEY]),
+                      lambda b: policy.posterior_logits(b, b[ACTION_KEY], latent)):  # fmt: skip
+            reference, other = score(full), score(down)
+            shuffled = score({**full, IMAGE_KEY: full[IMAGE_KEY].roll(1, dims=0)})  # another frame: the scale
+            assert (other - reference).abs().max() < 0.05 * (shuffled - reference).abs().max()
+
+
 def test_causal_vae_pretraining_falls_and_codes_are_chosen_online(dataset):
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 

@@ -133,6 +133,11 @@ def test_path_buffer_keeps_the_most_recent_paths():
     assert len({p.seed for p in sampled}) == 2
     observations, actions, latents = stack_paths(sampled)
     assert observations["observation.state"].shape == (8, 10) and actions.shape == (8, 3) and latents is None
+    with pytest.raises(ValueError, match="critic_observations"):
+        stack_paths(sampled, for_critic=True)
+    for path in sampled:
+        path.critic_observations = {"observation.state": path.observations["observation.state"][:, :2]}
+    assert stack_paths(sampled, for_critic=True)[0]["observation.state"].shape == (8, 2)
     with pytest.raises(ValueError, match="capacity"):
         PathBuffer(0)
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 import logging
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ from torcs_lerobot.training.bc_init import (
     previous_demo_latents,
 )
 from torcs_lerobot.training.buffer import Path as RolloutPath
-from torcs_lerobot.training.buffer import PathBuffer, stack_paths, take
+from torcs_lerobot.training.buffer import PathBuffer, downsampled_for_critic, stack_paths, take
 from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
 from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
@@ -72,6 +73,10 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     policy, preprocessor, postprocessor = build_policy(pcfg, expert.meta, expert.stats, resume_from)
     device = next(policy.parameters()).device
     batch_of = Batcher(preprocessor, device)
+    # Critic and posterior read the camera downsampled (CriticTrunk): each frame is downsampled once,
+    # the demonstrations' here, the rollouts' as they arrive (buffer.downsampled_for_critic).
+    small = tuple(pcfg.critic_image_size)
+    critic_expert = replace(expert, observations=downsampled_for_critic(expert.observations, small))
     k = pcfg.latent_dim
     causal = pcfg.type == "causal_infogail"
     optimizers = {
@@ -124,6 +129,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         n_paths = loop.first_paths if iteration == 0 else loop.paths_per_iteration
         with times("rollouts"):
             paths = rollouts.collect(episode_specs(n_paths, seeds, codes, cfg.seed, state["episodes"]))
+            for path in paths:
+                path.critic_observations = downsampled_for_critic(path.observations, small)
         state["episodes"] += len(paths)
         state["next_seed"] = next_training_seed(max(path.seed for path in paths))
         buffer.add(paths)
@@ -132,12 +139,12 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
 
         # 2. Critic: expert pairs against pairs from the replay buffer's recent paths.
         replay = buffer.sample_paths(loop.buffer_sample, rng)
-        replay_obs, replay_actions, replay_latents = stack_paths(replay)
+        replay_obs, replay_actions, replay_latents = stack_paths(replay, for_critic=True)
         critic_info = {}
         with times("critic"):
             for _ in range(loop.critic_steps_first if iteration == 0 else loop.critic_steps):
                 rows = rng.integers(0, len(replay_actions), size=loop.critic_batch)
-                expert_obs, expert_actions = expert.sample(loop.critic_batch, rng)
+                expert_obs, expert_actions = critic_expert.sample(loop.critic_batch, rng)
                 loss, critic_info = policy.critic_loss(
                     batch_of(expert_obs, expert_actions), batch_of(take(replay_obs, rows), replay_actions[rows])
                 )
@@ -160,7 +167,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
                     if anchor:
                         rows = rng.integers(0, len(expert), size=loop.posterior_batch)
                         loss = loss + loop.posterior_demo_weight * demo_posterior_loss(
-                            policy, expert, batch_of, demo_codes, demo_previous, k, rows
+                            policy, critic_expert, batch_of, demo_codes, demo_previous, k, rows
                         )
                     step(optimizers["posterior"], loss)
                     posterior_loss = float(loss.detach())
@@ -193,7 +200,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
                "posterior_loss": posterior_loss, "value_loss": value_loss, **update_info, **rollouts.wire}  # fmt: skip
         if k and not causal:
             with times("metrics"):
-                row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, expert, expert_probe, k)
+                row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, critic_expert, expert_probe, k)
         metrics.write(row | times.row())
         bar.set_postfix(success=f"{row['success_rate']:.2f}", dist=f"{row['dist_mean']:.0f}",
                         ret=f"{row['return_discounted']:.1f}",
@@ -240,18 +247,20 @@ def previous_latents_of(paths) -> np.ndarray | None:
 
 
 def score_path(policy, batch_of: Batcher, path: RolloutPath, loop, k: int, causal: bool) -> dict:
-    """Reward terms, values, advantages and returns of one path."""
+    """Reward terms, values, advantages and returns of one path (critic and posterior on its
+    `critic_observations`, the baseline on its full observations)."""
     scores, log_q, values = [], [], []
     prev = previous_latents_of([path]) if causal else None
     for start in range(0, len(path), CHUNK):
-        rows = slice(start, start + CHUNK)
-        batch = batch_of(take(path.observations, np.arange(len(path))[rows]), path.actions[rows])
+        rows = np.arange(len(path))[start : start + CHUNK]
+        batch = batch_of(take(path.observations, rows))
+        small = batch_of(take(path.critic_observations, rows), path.actions[rows])
         latent = None if path.latents is None else torch.as_tensor(path.latents[rows], device=batch_of.device)
-        scores.append(policy.critic_score(batch, batch["action"]))
+        scores.append(policy.critic_score(small, small["action"]))
         values.append(policy.value(batch, latent))
         if k and loop.reward.posterior_weight:
             prev_latent = None if prev is None else torch.as_tensor(prev[rows], device=batch_of.device)
-            log_q.append(log_posterior(policy.posterior_logits(batch, batch["action"], prev_latent), latent))
+            log_q.append(log_posterior(policy.posterior_logits(small, small["action"], prev_latent), latent))
     failed = torch.as_tensor(path.failed, device=batch_of.device)
     terms = adversarial_reward(torch.cat(scores), torch.cat(log_q) if log_q else None, failed, loop.reward)
     values = torch.cat(values)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+from lerobot_policy_torcs.common.networks import downsample
 
 IMAGE_KEY = "observation.image"
 
@@ -31,6 +32,8 @@ class Path:
     is_success_own_sides: bool = False  # the same on the sides the episode chose (mixed: see judge_episode)
     failures: list[str] = field(default_factory=list)
     dist_raced: float = 0.0
+    # `observations` with the camera downsampled for critic and posterior (downsampled_for_critic), once per path
+    critic_observations: dict[str, np.ndarray] | None = None
 
     def __len__(self) -> int:
         return len(self.actions)
@@ -52,14 +55,32 @@ def to_policy_batch(observations: dict[str, np.ndarray | torch.Tensor], device: 
     return batch
 
 
+def downsampled_for_critic(observations: dict[str, np.ndarray], size: tuple[int, int]) -> dict[str, np.ndarray]:
+    """`observations` with the camera frames downsampled to the critic's `size` once, kept uint8 like the
+    camera's (the other arrays shared, not copied). Critic and posterior draw 20-40 batches per loop
+    iteration from the same frames; downsampling each frame once instead of in every batch (and
+    normalising the small frame instead of the full one) made an iteration of the pass preset about a
+    fifth faster. The preprocessor's per-channel normalisation commutes with the (weights summing to
+    one) resampling, so the networks see the frames they saw before, up to the uint8 rounding."""
+    frames = torch.as_tensor(observations[IMAGE_KEY])
+    small = torch.cat([downsample(chunk.float(), size) for chunk in frames.split(256)]) if len(frames) else frames
+    return observations | {IMAGE_KEY: small.round().clamp_(0, 255).to(torch.uint8).numpy()}
+
+
 def take(observations: dict[str, np.ndarray], index: np.ndarray) -> dict[str, np.ndarray]:
     """The rows `index` of every observation array."""
     return {key: value[index] for key, value in observations.items()}
 
 
-def stack_paths(paths: list[Path]) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray | None]:
-    """Concatenate the steps of `paths`: (observations, actions, latents)."""
-    observations = {key: np.concatenate([p.observations[key] for p in paths]) for key in paths[0].observations}
+def stack_paths(
+    paths: list[Path], for_critic: bool = False
+) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray | None]:
+    """Concatenate the steps of `paths`: (observations, actions, latents); `for_critic`: the
+    observations downsampled for critic and posterior (`Path.critic_observations`)."""
+    views = [p.critic_observations if for_critic else p.observations for p in paths]
+    if any(view is None for view in views):
+        raise ValueError("stack_paths(for_critic=True) needs Path.critic_observations (downsampled_for_critic)")
+    observations = {key: np.concatenate([view[key] for view in views]) for key in views[0]}
     actions = np.concatenate([p.actions for p in paths])
     latents = None if paths[0].latents is None else np.concatenate([p.latents for p in paths])
     return observations, actions, latents

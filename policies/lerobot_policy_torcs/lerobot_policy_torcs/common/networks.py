@@ -5,7 +5,7 @@
   trunk with their own head.
 - `SquashedHead`: steer through tanh, accel and brake through sigmoid.
 - `CriticTrunk`: the WGAN critic's network D(image, aux, action) on a small downsampled image (the
-  official code feeds D 50x50); the posterior Q(c | image, aux, action[, c_prev]) is the same network
+  official code feeds D 50x50; `downsample`); the posterior Q(c | image, aux, action[, c_prev]) is the same network
   with K outputs.
 - `MLP`: the fully connected stacks (also DDPG's actor and critic).
 """
@@ -39,6 +39,15 @@ def channels_last(x: torch.Tensor) -> torch.Tensor:
         return x.contiguous(memory_format=torch.channels_last)
     except RuntimeError:  # "NYI: Tensor.clone(memory_format) inside vmap"
         return x
+
+
+def downsample(image: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
+    """(B, C, H, W) images resized to `size` as the critic and posterior see them (antialiased bilinear);
+    images already at `size` pass through, so that a loop may downsample each frame once
+    (training/buffer.py, `downsampled_for_critic`) instead of once per batch it is drawn in."""
+    if tuple(image.shape[-2:]) == tuple(size):
+        return image
+    return F.interpolate(image, size=tuple(size), mode="bilinear", antialias=True, align_corners=False)
 
 
 def output_shape(module: nn.Module, shape: tuple[int, ...]) -> tuple[int, ...]:
@@ -120,8 +129,7 @@ class CriticTrunk(nn.Module):
     def forward(
         self, image: torch.Tensor, aux: torch.Tensor, action: torch.Tensor, extra: torch.Tensor | None = None
     ) -> torch.Tensor:
-        small = F.interpolate(image, size=self.image_size, mode="bilinear", antialias=True, align_corners=False)
-        parts = [self.convs(channels_last(small)).flatten(1), aux, action.to(aux.dtype)]
+        parts = [self.convs(channels_last(downsample(image, self.image_size))).flatten(1), aux, action.to(aux.dtype)]
         if extra is not None:
             parts.append(extra.to(aux.dtype))
         return self.mlp(torch.cat(parts, dim=1))
