@@ -63,7 +63,7 @@ TRAFFIC_SENSORS = ("trackPos", "angle", *(f"track_{i}" for i in range(19)), *(f"
 BC_TRAFFIC = (*POLICY_NETS, "--steps=6000", f"--policy.optimizer_lr={BC_LR}",
               f"--policy.state_sensors=[{','.join(TRAFFIC_SENSORS)}]")  # fmt: skip
 # Runs whose demonstrations are recorded with `torcs-record --perturb-steer` (a dataset of their own).
-PERTURB_STEER = {"bc_traffic": 0.1, "gail_traffic": 0.1, "infogail_traffic": 0.1, "causal_infogail_mixed": 0.1}
+PERTURB_STEER = {"infogail_pass": 0.1, "bc_traffic": 0.1, "gail_traffic": 0.1, "infogail_traffic": 0.1, "causal_infogail_mixed": 0.1}
 # run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
 # of its name (torcs_lerobot/training/presets/<name>.json; docs/training.md, "Presets", says why each
 # holds what it holds).
