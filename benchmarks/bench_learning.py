@@ -62,8 +62,9 @@ TRAFFIC_SENSORS = ("trackPos", "angle", *(f"track_{i}" for i in range(19)), *(f"
 # and 6,000 steps.
 BC_TRAFFIC = (*POLICY_NETS, "--steps=6000", f"--policy.optimizer_lr={BC_LR}",
               f"--policy.state_sensors=[{','.join(TRAFFIC_SENSORS)}]")  # fmt: skip
-# Runs whose demonstrations are recorded with `torcs-record --perturb-steer` (a dataset of their own).
-PERTURB_STEER = {"infogail_pass": 0.1, "bc_traffic": 0.1, "gail_traffic": 0.1, "infogail_traffic": 0.1, "causal_infogail_mixed": 0.1}
+# lerobot-train runs whose demonstrations are recorded with `torcs-record --perturb-steer` (a dataset
+# of their own); a preset names its own (`dataset.perturb_steer`).
+PERTURB_STEER = {"bc_traffic": 0.1}
 # run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
 # of its name (torcs_lerobot/training/presets/<name>.json; docs/training.md, "Presets", says why each
 # holds what it holds).
@@ -124,6 +125,14 @@ def run_spec(name: str) -> tuple[str, str, dict | tuple]:
     return preset["policy"]["type"], preset["env"]["task"], preset
 
 
+def perturb_steer_of(name: str) -> float:
+    """torcs-record's --perturb-steer for run `name`'s demonstrations: its preset's, or PERTURB_STEER's."""
+    _, _, spec = run_spec(name)
+    if isinstance(spec, dict):
+        return spec.get("dataset", {}).get("perturb_steer") or 0.0
+    return PERTURB_STEER.get(name, 0.0)
+
+
 def demonstrations(family: str, perturb_steer: float = 0.0) -> list[Path]:
     """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0) and again
     when the code that records them changed (demo_fingerprint, kept beside each dataset); with
@@ -152,7 +161,7 @@ def demonstrations(family: str, perturb_steer: float = 0.0) -> list[Path]:
 def train(name: str, seed: int, out: Path) -> float:
     """Train run `name` with training seed `seed` into `out`; returns the wall-clock minutes."""
     policy_type, family, spec = run_spec(name)
-    roots = demonstrations(family, PERTURB_STEER.get(name, 0.0))
+    roots = demonstrations(family, perturb_steer_of(name))
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     if policy_type == "torcs_bc":
@@ -216,7 +225,7 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     return {
         "training_minutes": minutes, "iterations": last.get("iteration"),
         "demonstrations_per_setting": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES),
-        "demonstrations_perturb_steer": PERTURB_STEER.get(name, 0.0),
+        "demonstrations_perturb_steer": perturb_steer_of(name),
         "episodes_trained": last.get("episodes"), "last_training_row": last,
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
         "per_code": {c: _summary(s) for c, s in report["per_code"].items()},
@@ -260,7 +269,7 @@ def settings_id(name: str) -> str:
     """A short hash of what run `name` trains with (its preset or arguments and its demonstrations):
     a row holds only the seeds of its current settings."""
     _, family, spec = run_spec(name)
-    settings = {"spec": spec, "perturb_steer": PERTURB_STEER.get(name, 0.0),
+    settings = {"spec": spec, "perturb_steer": perturb_steer_of(name),
                 "demonstrations": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)}  # fmt: skip
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:12]
 

@@ -14,6 +14,7 @@ from _policy_fixtures import IMAGE_SIZE, pass_datasets, run_console  # noqa: F40
 
 from torcs_lerobot.evaluation.eval_cli import format_table
 from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS
+from torcs_lerobot.training.expert import check_demonstrations
 
 BIN = Path(sys.executable).parent
 
@@ -214,6 +215,17 @@ def test_demonstrations_that_do_not_fit_are_refused_before_any_work(pass_dataset
     line = start_up_error("torcs-train", *common("infogail", pass_datasets["pass_left"], out), *extra)
     assert line.startswith("torcs-train: error: --dataset.root") and message in line
     assert not out.exists()  # refused at start-up: no BC initialisation, nothing written
+
+
+def test_demonstrations_recorded_otherwise_than_the_preset_was_measured_get_a_warning(pass_datasets, caplog):  # noqa: F811
+    clean = str(pass_datasets["pass_left"])  # recorded without --perturb-steer
+    check_demonstrations(clean, "pass", IMAGE_SIZE, 10, perturb_steer=0.1)
+    assert "was recorded with --perturb-steer 0, but these settings were measured on demonstrations recorded " \
+           "with --perturb-steer 0.1" in caplog.text  # fmt: skip
+    caplog.clear()
+    check_demonstrations(clean, "pass", IMAGE_SIZE, 10, perturb_steer=0.0)
+    check_demonstrations(str(pass_datasets["merged"]), "pass", IMAGE_SIZE, 10, perturb_steer=0.1)  # no recording info
+    assert "perturb-steer" not in caplog.text
 
 
 def test_a_checkpoint_is_evaluated_on_its_own_task_family(pass_datasets, tmp_path):  # noqa: F811

@@ -31,6 +31,9 @@ TYPES = (*ADVERSARIAL_TYPES, "ddpg")
 class ExpertDatasetConfig:
     root: str = ""  # one or more recorded dataset folders, comma-separated (pass_left,pass_right)
     video_backend: str = "pyav"
+    # torcs-record's --perturb-steer the settings were measured with (the presets: DART-style
+    # demonstrations); datasets recorded otherwise get a warning at start-up. None: not checked.
+    perturb_steer: float | None = None
 
 
 @dataclass
@@ -198,4 +201,4 @@ class TorcsTrainConfig:
                 )
         if self.dataset.root:  # DDPG reads no frames: its camera size is free
             image_size = None if self.policy.type == "ddpg" else self.env.image_size
-            check_demonstrations(self.dataset.root, self.env.task, image_size, self.env.fps)
+            check_demonstrations(self.dataset.root, self.env.task, image_size, self.env.fps, self.dataset.perturb_steer)

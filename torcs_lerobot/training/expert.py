@@ -9,6 +9,7 @@ only read by evaluation (posterior accuracy).
 from __future__ import annotations
 
 import json
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +22,7 @@ from torcs_lerobot.tasks import family_of
 from torcs_lerobot.training.buffer import IMAGE_KEY
 from torcs_recording.store import read_episode_sidecar, read_recording_info
 
+log = logging.getLogger(__name__)
 LABEL_KEY = "latent_label"
 OBSERVATION_KEYS = (IMAGE_KEY, "observation.state", "observation.sensors")
 
@@ -57,11 +59,15 @@ def parse_roots(root: str) -> list[Path]:
     return roots
 
 
-def check_demonstrations(root: str, task: str, image_size: tuple[int, int] | None, fps: int) -> None:
+def check_demonstrations(
+    root: str, task: str, image_size: tuple[int, int] | None, fps: int, perturb_steer: float | None = None
+) -> None:
     """Refuse, before any long work, demonstrations the run cannot learn from: another task family, or
     another camera size (None: not checked) or frame rate than the env's. Read from each dataset's
     meta/info.json and torcs-record's recording info, nothing decoded (a dataset from elsewhere has no
-    recorded task)."""
+    recorded task). Demonstrations recorded with another `--perturb-steer` than `perturb_steer` (the
+    one a preset was measured with; None: not checked) are a warning: they can be learnt from, but the
+    preset's results were not measured on them."""
     for path in parse_roots(root):
         info = json.loads((path / "meta" / "info.json").read_text())
         image = info["features"].get(IMAGE_KEY)
@@ -74,12 +80,21 @@ def check_demonstrations(root: str, task: str, image_size: tuple[int, int] | Non
         if int(info["fps"]) != fps:
             raise ValueError(f"--dataset.root {path} was recorded at {info['fps']} fps, but --env.fps={fps}: "
                              f"pass --env.fps={info['fps']}")  # fmt: skip
-        recorded = read_recording_info(path).get("task")
+        recording = read_recording_info(path)
+        recorded = recording.get("task")
         if recorded is not None and family_of(recorded) != family_of(task):
             raise ValueError(
                 f"--dataset.root {path} holds {recorded} demonstrations, but --env.task={task}: pass "
                 f"--env.task={family_of(recorded)}, or the {family_of(task)} datasets"
             )
+        perturbed = recording.get("perturb_steer", 0.0) if recording else None
+        if perturb_steer is not None and perturbed is not None and perturbed != perturb_steer:
+            log.warning(
+                "--dataset.root %s was recorded with --perturb-steer %g, but these settings were measured on "
+                "demonstrations recorded with --perturb-steer %g (DART: the expert recovering from drift): "
+                "record them with torcs-record --perturb-steer %g, or pass --dataset.perturb_steer=%g to say "
+                "this is meant", path, perturbed, perturb_steer, perturb_steer, perturbed,
+            )  # fmt: skip
 
 
 def load_dataset_meta(root: str) -> tuple[object, dict]:
