@@ -10,7 +10,32 @@ import pytest
 from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.bc_init import previous_demo_latents
 from torcs_lerobot.training.config import AdversarialLoopConfig, BCInitConfig, ExpertDatasetConfig, TorcsTrainConfig
-from torcs_lerobot.training.segments import best_segmentation, fit_templates, segment_codes
+from torcs_lerobot.training.segments import (
+    balanced_kmeans,
+    best_segmentation,
+    fit_templates,
+    lloyd_balanced,
+    segment_codes,
+)
+
+
+def test_balanced_kmeans_restarts_leave_the_poor_local_optimum():
+    # 5 points at each corner of a 6 x 2 rectangle: split left / right (the better partition) or top /
+    # bottom; both are fixed points of Lloyd's iterations, so one random start ends in either
+    corners = np.array([[-3.0, -1.0], [-3.0, 1.0], [3.0, -1.0], [3.0, 1.0]])
+    features = np.repeat(corners, 5, axis=0) + np.random.default_rng(0).normal(0.0, 0.05, (20, 2))
+    left = features[:, 0] < 0
+    one_start = [lloyd_balanced(features, 2, np.random.default_rng(seed), rounds=20) for seed in range(20)]
+    assert any(best_assignment_accuracy(codes, left, 2) < 1.0 for codes in one_start)
+    for seed in range(20):
+        rng, one = np.random.default_rng(seed), np.random.default_rng(seed)
+        codes = balanced_kmeans(features, 2, rng)
+        assert best_assignment_accuracy(codes, left, 2) == 1.0 and np.bincount(codes).tolist() == [10, 10]
+        first = lloyd_balanced(features, 2, one, rounds=20)
+        if best_assignment_accuracy(first, left, 2) == 1.0:
+            assert np.array_equal(codes, first)  # the first start is kept unless a later one is better
+        # the other starts draw from spawned generators: the caller's stream goes on as after one start
+        assert rng.random() == one.random()
 
 
 def test_best_segmentation_finds_the_cut_and_the_codes():

@@ -32,12 +32,30 @@ STEER = ACTION_NAMES.index("steer")
 SENSORS_KEY = "observation.sensors"
 
 
-def balanced_kmeans(features: np.ndarray, k: int, rng: np.random.Generator, rounds: int = 20) -> np.ndarray:
-    """(E,) Lloyd's k-means of (E, F) features from a random balanced start, every cluster kept at
-    E/K members (rounded up). Written here (a few lines) because the assignment must stay balanced."""
+def balanced_kmeans(
+    features: np.ndarray, k: int, rng: np.random.Generator, rounds: int = 20, starts: int = 10
+) -> np.ndarray:
+    """(E,) Lloyd's k-means of (E, F) features, every cluster kept at E/K members (rounded up), from
+    `starts` random balanced starts: the partition with the least within-cluster squared distance.
+    One start can end in a poor local optimum: on the turn demonstrations recorded DART-style, 1 start
+    of 3 split them by corner direction (summed squared distance 651 against 351 for the lane split).
+    The first start draws from `rng`, the others from generators spawned from it (which leaves `rng`'s
+    own stream as one start left it), and a later start is kept only when strictly better. Written
+    here (a few lines) because the assignment must stay balanced."""
     if len(features) < k:
         raise ValueError(f"{len(features)} demonstration pieces to cluster into {k} codes: record more "
                          "demonstrations or give fewer codes (--policy.latent_dim)")  # fmt: skip
+    best, best_cost = None, np.inf
+    for start_rng in [rng, *rng.spawn(starts - 1)]:
+        codes = lloyd_balanced(features, k, start_rng, rounds)
+        cost = sum(((features[codes == code] - features[codes == code].mean(axis=0)) ** 2).sum() for code in range(k))
+        if cost < best_cost:
+            best, best_cost = codes, cost
+    return best
+
+
+def lloyd_balanced(features: np.ndarray, k: int, rng: np.random.Generator, rounds: int) -> np.ndarray:
+    """(E,) one run of balanced Lloyd iterations from a random balanced assignment."""
     codes = balanced_assignment(rng.random((len(features), k)))
     for _ in range(rounds):
         centres = np.stack([features[codes == code].mean(axis=0) for code in range(k)])
@@ -101,7 +119,9 @@ def _segmental_kmeans(sequences: list[np.ndarray], k: int, segments: int, rng: n
     # Start: equal pieces, clustered as whole sequences (cut to the shortest piece).
     pieces = [piece for sequence in sequences for piece in np.array_split(sequence, segments)]
     cut = min(map(len, pieces))
-    piece_codes = balanced_kmeans(np.stack([piece[:cut].reshape(-1) for piece in pieces]), k, rng).reshape(-1, segments)
+    # one k-means start per segmentation start: segment_codes keeps the best of its own `starts`
+    piece_features = np.stack([piece[:cut].reshape(-1) for piece in pieces])
+    piece_codes = balanced_kmeans(piece_features, k, rng, starts=1).reshape(-1, segments)
     cuts = [np.cumsum([0, *map(len, np.array_split(sequence, segments))]) for sequence in sequences]
     runs = [list(zip(codes, bounds[:-1], bounds[1:])) for codes, bounds in zip(piece_codes, cuts)]
     longest = max(map(len, sequences))
