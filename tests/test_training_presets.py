@@ -46,7 +46,9 @@ def test_the_pass_preset_reads_the_opponents_and_regularises_with_bc(monkeypatch
     assert draccus.parse(TorcsTrainConfig, preset_path("infogail_pass"), args=[]).loop.bc_weight == 1000
 
 
-@pytest.mark.parametrize("name", ["infogail_pass", "infogail_traffic", "gail_traffic", "causal_infogail_mixed"])
+@pytest.mark.parametrize(
+    "name", ["infogail_pass", "infogail_turn", "infogail_traffic", "gail_traffic", "causal_infogail_mixed"]
+)
 def test_the_presets_measured_on_dart_demonstrations_say_so(monkeypatch, tmp_path, name):
     cfg = parsed(monkeypatch, f"--preset={name}", f"--output_dir={tmp_path}", "--dataset.root=a,b")
     assert cfg.dataset.perturb_steer == 0.1 and cfg.dataset.root == "a,b"  # the file's and the command line's
