@@ -2,7 +2,9 @@
 
     python -m benchmarks.judge_on_training_seeds CHECKPOINT TASK [--episodes N] [--max-frames F] [--first-seed S]
 
-Prints, per code, success as asked, success on the sides the driver chose, distance and collision rate.
+Prints, per code, success as asked, success on the sides the driver chose, distance and collision rate;
+then, for a latent policy, the posterior's accuracy on expert pairs driven on the next `--expert-episodes`
+training seeds (mixed: the sub-task per frame), the measure torcs-eval reports on evaluation seeds.
 """
 
 from __future__ import annotations
@@ -13,9 +15,9 @@ import json
 import numpy as np
 import torch
 
-from torcs_lerobot.evaluation.eval_cli import drive_here
-from torcs_lerobot.evaluation.policy_eval import codes_to_drive, make_eval_env, summarise
-from torcs_lerobot.tasks import TRAIN_SEEDS
+from torcs_lerobot.evaluation.eval_cli import LATENT_FAMILIES, drive_here
+from torcs_lerobot.evaluation.policy_eval import codes_to_drive, make_eval_env, posterior_accuracies, summarise
+from torcs_lerobot.tasks import TRAIN_SEEDS, family_of
 from torcs_lerobot.training.factory import Batcher, load_policy
 
 
@@ -26,19 +28,23 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20, help="per code")
     parser.add_argument("--max-frames", type=int, default=140)
     parser.add_argument("--first-seed", type=int, default=9000)
+    parser.add_argument("--expert-episodes", type=int, default=0, help="per task, after the driven seeds")
     args = parser.parse_args()
     path, task, frames = args.checkpoint, args.task, args.max_frames
-    seeds = list(range(args.first_seed, args.first_seed + args.episodes))
+    seeds = list(range(args.first_seed, args.first_seed + args.episodes + args.expert_episodes))
     if not all(seed in TRAIN_SEEDS for seed in seeds):
         parser.error(f"seeds {seeds[0]}..{seeds[-1]} leave TRAIN_SEEDS {TRAIN_SEEDS}: lower --first-seed or --episodes")
     policy, preprocessor, _ = load_policy(path)
     image = policy.config.input_features.get("observation.image")
     env = make_eval_env(task, frames, tuple(image.shape[1:]), observe_image=image is not None)
     codes = codes_to_drive(policy.config)
-    jobs = [(seed, code, False) for code in codes for seed in seeds]
-    outcomes = drive_here(env, policy, Batcher(preprocessor, torch.device("cpu")), jobs)
+    batch_of = Batcher(preprocessor, torch.device("cpu"))
+    jobs = [(seed, code, False) for code in codes for seed in seeds[: args.episodes]]
+    outcomes = drive_here(env, policy, batch_of, jobs)
     for code in codes:
         mine = [result for (_, c, _), (result, _) in zip(jobs, outcomes) if c == code]
+        if not mine:
+            continue
         s = summarise(mine)
         keep = ("success_rate", "success_own_sides_rate", "dist_mean", "collision_rate", "off_track_rate")
         print(
@@ -50,6 +56,10 @@ def main() -> None:
                 }
             )
         )
+    if args.expert_episodes and getattr(policy.config, "latent_dim", 0) and family_of(task) in LATENT_FAMILIES:
+        size = tuple(image.shape[1:]) if image is not None else (110, 200)
+        accuracies, _ = posterior_accuracies(policy, batch_of, family_of(task), seeds[args.episodes :], frames, size)
+        print(json.dumps(accuracies))
 
 
 if __name__ == "__main__":

@@ -47,7 +47,16 @@ def test_the_pass_preset_reads_the_opponents_and_regularises_with_bc(monkeypatch
 
 
 @pytest.mark.parametrize(
-    "name", ["infogail_pass", "infogail_turn", "infogail_traffic", "gail_traffic", "causal_infogail_mixed"]
+    "name",
+    [
+        "infogail_pass",
+        "infogail_pass_camera",
+        "infogail_turn",
+        "infogail_turn_camera",
+        "infogail_traffic",
+        "gail_traffic",
+        "causal_infogail_mixed",
+    ],
 )
 def test_the_presets_measured_on_dart_demonstrations_say_so(monkeypatch, tmp_path, name):
     cfg = parsed(monkeypatch, f"--preset={name}", f"--output_dir={tmp_path}", "--dataset.root=a,b")

@@ -28,10 +28,9 @@ from torcs_lerobot.evaluation.plots import plot_code_trajectories, plot_training
 from torcs_lerobot.evaluation.policy_eval import (
     codes_to_drive,
     drive_policy,
-    expert_pairs,
     expert_results,
     make_eval_env,
-    posterior_codes,
+    posterior_accuracies,
     summarise,
     trained_task,
 )
@@ -150,18 +149,10 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
     # 4. The posterior on labelled expert pairs recorded on evaluation seeds (InfoGAIL's Table 1).
     experts = {}
     if k and family in LATENT_FAMILIES:
-        experts = {t: expert_pairs(t, seeds[: cfg.expert_episodes], cfg.max_frames if family != "mixed" else 140,
-                                   image_size, cfg.fps) for t in family_tasks(family)}  # fmt: skip
-        predicted = np.concatenate([posterior_codes(policy, batch_of, p, causal) for p in experts.values()])
-        labels = np.concatenate([p["labels"] for p in experts.values()])
-        if family == "mixed":  # sub-task per frame: kind (pass/turn) for K < 4 codes, else the sub-task id
-            labels = labels // 2 if k < 4 else labels
-            report["subtask_accuracy_per_frame"] = best_assignment_accuracy(predicted, labels, max(k, labels.max() + 1))
-            # what one code for every frame scores: the share of the commonest sub-task, the floor to beat
-            report["subtask_accuracy_one_code"] = float(np.bincount(labels).max() / len(labels))
-        else:
-            report["posterior_accuracy_expert_pairs"] = best_assignment_accuracy(predicted, labels, k)
-        report["expert_pairs"] = int(len(labels))
+        accuracies, experts = posterior_accuracies(
+            policy, batch_of, family, seeds[: cfg.expert_episodes], cfg.max_frames, image_size, cfg.fps
+        )
+        report |= accuracies
 
     # 5. Plots: one seed's rollouts per code beside the experts', and the training curves.
     track = load_track(task_spec(cfg.task).track)

@@ -20,6 +20,8 @@ import torch
 
 from torcs_lerobot.envs import ENV_ID
 from torcs_lerobot.experts import make_expert
+from torcs_lerobot.tasks import family_tasks
+from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.buffer import take
 from torcs_lerobot.training.rollout import policy_observations
 from torcs_recording.store import read_recording_info
@@ -204,3 +206,23 @@ def posterior_codes(policy, batch_of, pairs: dict, causal: bool, chunk: int = 25
         codes[t] = int(policy.posterior_logits(batch, batch["action"], prev).argmax(-1))
         prev = torch.nn.functional.one_hot(torch.tensor([codes[t]]), k).float().to(batch_of.device)
     return codes
+
+
+def posterior_accuracies(policy, batch_of, family: str, seeds, max_frames: int, image_size, fps: int = 10):
+    """The posterior on labelled expert pairs driven on `seeds` (InfoGAIL's Table 1): the report's
+    accuracies and the pairs of each task. Mixed scores the sub-task per frame (its kind, pass or
+    turn, for K < 4 codes) beside the floor one code for every frame would reach."""
+    k = policy.config.latent_dim
+    causal = policy.config.type == "causal_infogail"
+    frames = max_frames if family != "mixed" else 140
+    experts = {t: expert_pairs(t, seeds, frames, image_size, fps) for t in family_tasks(family)}
+    predicted = np.concatenate([posterior_codes(policy, batch_of, p, causal) for p in experts.values()])
+    labels = np.concatenate([p["labels"] for p in experts.values()])
+    report: dict = {"expert_pairs": int(len(labels))}
+    if family == "mixed":
+        labels = labels // 2 if k < 4 else labels
+        report["subtask_accuracy_per_frame"] = best_assignment_accuracy(predicted, labels, max(k, labels.max() + 1))
+        report["subtask_accuracy_one_code"] = float(np.bincount(labels).max() / len(labels))
+    else:
+        report["posterior_accuracy_expert_pairs"] = best_assignment_accuracy(predicted, labels, k)
+    return report, experts
