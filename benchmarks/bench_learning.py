@@ -66,12 +66,12 @@ BC_TRAFFIC = (*POLICY_NETS, "--steps=6000", f"--policy.optimizer_lr={BC_LR}",
 # of their own); a preset names its own (`dataset.perturb_steer`).
 PERTURB_STEER = {"bc_traffic": 0.1}
 # run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
-# of its name (torcs_lerobot/training/presets/<name>.json; docs/training.md, "Presets", says why each
-# holds what it holds).
-RUNS = {
+# of its name (torcs_lerobot/training/presets/<name>.json, read when the run is asked for, so that a
+# preset added while a bench process runs is found; docs/training.md, "Presets", says why each holds
+# what it holds).
+LEROBOT_TRAIN_RUNS = {
     "bc_traffic": ("torcs_bc", "traffic", BC_TRAFFIC),
     "bc_mixed": ("torcs_bc", "mixed", BC),
-    **{name: (None, None, ()) for name in available_presets()},
 }
 # The targets per run: measure -> (">=" or "<=", bound). Success first: the judge's verdict on the whole
 # task, the lowest over the codes; distance against the scripted experts' on the same seeds.
@@ -118,9 +118,8 @@ def demo_fingerprint() -> str:
 
 def run_spec(name: str) -> tuple[str, str, dict | tuple]:
     """(policy type, task family, what it runs: the preset's settings or lerobot-train's args)."""
-    policy_type, family, args = RUNS[name]
-    if policy_type is not None:
-        return policy_type, family, args
+    if name in LEROBOT_TRAIN_RUNS:
+        return LEROBOT_TRAIN_RUNS[name]
     preset = json.loads(preset_path(name).read_text())
     return preset["policy"]["type"], preset["env"]["task"], preset
 
