@@ -1,6 +1,7 @@
 """A policy on training seeds (9000 on by default), to choose settings without touching EVAL_SEEDS.
 
     python -m benchmarks.judge_on_training_seeds CHECKPOINT TASK [--episodes N] [--max-frames F] [--first-seed S]
+        [--expert-episodes E]
 
 Prints, per code, success as asked, success on the sides the driver chose, distance and collision rate;
 then, for a latent policy, the posterior's accuracy on expert pairs driven on the next `--expert-episodes`
@@ -33,7 +34,10 @@ def main() -> None:
     path, task, frames = args.checkpoint, args.task, args.max_frames
     seeds = list(range(args.first_seed, args.first_seed + args.episodes + args.expert_episodes))
     if not all(seed in TRAIN_SEEDS for seed in seeds):
-        parser.error(f"seeds {seeds[0]}..{seeds[-1]} leave TRAIN_SEEDS {TRAIN_SEEDS}: lower --first-seed or --episodes")
+        parser.error(
+            f"seeds {seeds[0]}..{seeds[-1]} leave TRAIN_SEEDS {TRAIN_SEEDS}: "
+            "lower --first-seed, --episodes or --expert-episodes"
+        )
     policy, preprocessor, _ = load_policy(path)
     image = policy.config.input_features.get("observation.image")
     env = make_eval_env(task, frames, tuple(image.shape[1:]), observe_image=image is not None)

@@ -10,7 +10,7 @@ accuracy on labelled expert pairs recorded on evaluation seeds (its Table 1). Se
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -208,7 +208,9 @@ def posterior_codes(policy, batch_of, pairs: dict, causal: bool, chunk: int = 25
     return codes
 
 
-def posterior_accuracies(policy, batch_of, family: str, seeds, max_frames: int, image_size, fps: int = 10):
+def posterior_accuracies(
+    policy, batch_of, family: str, seeds: Sequence[int], max_frames: int, image_size: tuple[int, int], fps: int = 10
+) -> tuple[dict, dict[str, dict]]:
     """The posterior on labelled expert pairs driven on `seeds` (InfoGAIL's Table 1): the report's
     accuracies and the pairs of each task. Mixed scores the sub-task per frame (its kind, pass or
     turn, for K < 4 codes) beside the floor one code for every frame would reach."""
