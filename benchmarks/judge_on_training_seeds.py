@@ -40,7 +40,8 @@ def main() -> None:
         )
     policy, preprocessor, _ = load_policy(path)
     image = policy.config.input_features.get("observation.image")
-    env = make_eval_env(task, frames, tuple(image.shape[1:]), observe_image=image is not None)
+    image_size = tuple(image.shape[1:]) if image is not None else (110, 200)  # as torcs-eval
+    env = make_eval_env(task, frames, image_size, observe_image=image is not None)
     codes = codes_to_drive(policy.config)
     batch_of = Batcher(preprocessor, torch.device("cpu"))
     jobs = [(seed, code, False) for code in codes for seed in seeds[: args.episodes]]
@@ -61,8 +62,8 @@ def main() -> None:
             )
         )
     if args.expert_episodes and getattr(policy.config, "latent_dim", 0) and family_of(task) in LATENT_FAMILIES:
-        size = tuple(image.shape[1:]) if image is not None else (110, 200)
-        accuracies, _ = posterior_accuracies(policy, batch_of, family_of(task), seeds[args.episodes :], frames, size)
+        family, expert_seeds = family_of(task), seeds[args.episodes :]
+        accuracies, _ = posterior_accuracies(policy, batch_of, family, expert_seeds, frames, image_size)
         print(json.dumps(accuracies))
 
 
