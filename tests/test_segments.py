@@ -15,7 +15,9 @@ from torcs_lerobot.training.segments import (
     best_segmentation,
     fit_templates,
     lloyd_balanced,
+    run_codes,
     segment_codes,
+    start_cuts,
 )
 
 
@@ -102,7 +104,41 @@ def test_segment_codes_refuse_demonstrations_too_short_for_the_runs():
 
 def test_segment_codes_refuse_fewer_pieces_than_codes():
     with pytest.raises(ValueError, match="2 demonstration pieces to cluster into 4 codes: record more"):
+        segment_codes(np.zeros((20, 1)), np.zeros(20, dtype=int), k=4, segments=2, rng=np.random.default_rng(0),
+                      ordered=False)  # fmt: skip
+    # ordered: each run's pieces (one per demonstration) among its own 2 codes
+    with pytest.raises(ValueError, match="1 demonstration pieces to cluster into 2 codes: record more"):
         segment_codes(np.zeros((20, 1)), np.zeros(20, dtype=int), k=4, segments=2, rng=np.random.default_rng(0))
+
+
+def test_ordered_runs_take_their_own_block_of_codes():
+    assert run_codes(4, 2, ordered=True).tolist() == [[True, True, False, False], [False, False, True, True]]
+    assert run_codes(4, 2, ordered=False).all()
+    # a sequence that fits code 2's template best from the start still begins with run 0's codes
+    sequence = np.array([[2.0]] * 4 + [[0.0]] * 4)
+    templates = np.stack([np.zeros((8, 1)), np.ones((8, 1)), np.full((8, 1), 2.0), np.full((8, 1), 3.0)])
+    free, _ = best_segmentation(sequence, templates, segments=2, min_length=2)
+    ordered, _ = best_segmentation(sequence, templates, 2, 2, run_codes(4, 2, ordered=True))
+    assert free == [(2, 0, 4), (0, 4, 8)]
+    assert [code for code, _, _ in ordered] in ([1, 2], [0, 2], [1, 3]) and ordered[0][0] in (0, 1)
+
+
+def test_segment_codes_keep_the_sub_task_order():
+    # ordered (the default): every first run among codes 0-1 and every second among 2-3
+    features, index, labels = runs_of_known_sub_tasks(np.random.default_rng(1))
+    codes = segment_codes(features, index, k=4, segments=2, rng=np.random.default_rng(1))
+    assert best_assignment_accuracy(codes, labels, 4) >= 0.97
+    assert {int(codes[index == episode][0]) for episode in range(16)} == {0, 1}
+    assert {int(codes[index == episode][-1]) for episode in range(16)} == {2, 3}
+
+
+def test_start_cuts_cover_each_sequence_at_random_shares_of_at_least_the_minimum_length():
+    rng = np.random.default_rng(0)
+    starts = [start_cuts([100, 140], segments=3, min_length=10, rng=rng) for _ in range(20)]
+    for bounds in starts:
+        for length, cut in zip([100, 140], bounds):
+            assert cut[0] == 0 and cut[-1] == length and (np.diff(cut) >= 9).all()  # 10 less rounding
+    assert len({tuple(bounds[0]) for bounds in starts}) > 10  # each start its own cut points
 
 
 def test_previous_demo_latents_start_each_episode_without_a_code():
@@ -116,6 +152,8 @@ def test_previous_demo_latents_start_each_episode_without_a_code():
     [("infogail", {"codes": "vae"}, "vae: causal_infogail only"),
      ("causal_infogail", {"codes": "em"}, "choose random or inferred or vae"),
      ("causal_infogail", {"segments": 0}, "--loop.bc.segments=0"),
+     ("causal_infogail", {"segment_order": "any"}, "--loop.bc.segment_order=any: choose fixed or free"),
+     ("causal_infogail", {"segments": 3}, "latent_dim=2 codes do not split evenly over --loop.bc.segments=3"),
      ("infogail", {"first_frames": 3, "first_frames_share": 1.5}, "--loop.bc.first_frames_share=1.5"),
      ("infogail", {"first_frames": -1}, "--loop.bc.first_frames=-1")],
 )  # fmt: skip

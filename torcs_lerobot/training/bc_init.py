@@ -144,7 +144,8 @@ def fit_subtask_bc(policy, expert: ExpertData, batch_of: Batcher, bc, k: int, rn
     """causal_infogail: a code per frame by segmental k-means (segments.py, `bc.segments` runs per
     demonstration), then `bc.steps` BC steps of the decoder (the actor) and `bc.posterior_steps` of
     the encoder Q(c_t | s_t, a_t, c_{t-1}) on those codes. Returns the (N,) code of every frame."""
-    frame_codes = segment_codes(segment_features(expert), expert.episode_index, k, bc.segments, rng)
+    ordered = bc.segment_order == "fixed"
+    frame_codes = segment_codes(segment_features(expert), expert.episode_index, k, bc.segments, rng, ordered)
     log.info("sub-task codes by segmental k-means: %d runs per demonstration, frames per code %s", bc.segments,
              np.bincount(frame_codes, minlength=k).tolist())  # fmt: skip
     optimizer = torch.optim.Adam(policy.actor_parameters(), lr=bc.lr)

@@ -21,6 +21,7 @@ from torcs_lerobot.tasks import check_task
 from torcs_lerobot.training.expert import check_demonstrations
 from torcs_lerobot.training.reward import RewardConfig
 from torcs_lerobot.training.rollout import VECTORIZATIONS
+from torcs_lerobot.training.segments import run_codes
 from torcs_lerobot.training.trpo import TrpoConfig
 
 ADVERSARIAL_TYPES = ("gail", "infogail", "causal_infogail")
@@ -67,6 +68,10 @@ class BCInitConfig:
     # Directed-InfoGAIL's VAE pre-training (--loop.vae_*) instead of BC steps.
     codes: str = "inferred"
     segments: int = 2  # causal_infogail: sub-tasks per demonstration (mixed: a pass, then a corner)
+    # causal_infogail: "fixed" when every demonstration drives its sub-task kinds in the same order
+    # (mixed: always the pass first), so run j of a demonstration takes the j-th block of latent_dim /
+    # segments codes; "free": any code in any run
+    segment_order: str = "fixed"
     em_rounds: int = 5  # E-steps, spread evenly over `steps`
     # EM's start: k-means of the action sequences "as_recorded" (codes that tell mirror images apart,
     # as pass left / right) or "mirrored" (codes the same in a left- and a right-hand corner, as
@@ -177,6 +182,10 @@ class TorcsTrainConfig:
                              + (" or vae" if causal else " (vae: causal_infogail only)"))  # fmt: skip
         if self.loop.bc.segments < 1:
             raise ValueError(f"--loop.bc.segments={self.loop.bc.segments}: give 1 or more runs per demonstration")
+        if self.loop.bc.segment_order not in ("fixed", "free"):
+            raise ValueError(f"--loop.bc.segment_order={self.loop.bc.segment_order}: choose fixed or free")
+        if causal:
+            run_codes(self.policy.latent_dim, self.loop.bc.segments, self.loop.bc.segment_order == "fixed")
         if self.loop.bc.first_frames < 0 or not 0.0 <= self.loop.bc.first_frames_share <= 1.0:
             raise ValueError(
                 f"--loop.bc.first_frames={self.loop.bc.first_frames} and --loop.bc.first_frames_share="
