@@ -154,6 +154,7 @@ def test_previous_demo_latents_start_each_episode_without_a_code():
      ("causal_infogail", {"segments": 0}, "--loop.bc.segments=0"),
      ("causal_infogail", {"segment_order": "any"}, "--loop.bc.segment_order=any: choose fixed or free"),
      ("causal_infogail", {"segments": 3}, "latent_dim=2 codes do not split evenly over --loop.bc.segments=3"),
+     ("causal_infogail", {"segments": 3, "codes": "vae"}, "is not a LeRobot dataset"),  # VAE: no segments
      ("infogail", {"first_frames": 3, "first_frames_share": 1.5}, "--loop.bc.first_frames_share=1.5"),
      ("infogail", {"first_frames": -1}, "--loop.bc.first_frames=-1")],
 )  # fmt: skip

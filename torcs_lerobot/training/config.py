@@ -184,7 +184,7 @@ class TorcsTrainConfig:
             raise ValueError(f"--loop.bc.segments={self.loop.bc.segments}: give 1 or more runs per demonstration")
         if self.loop.bc.segment_order not in ("fixed", "free"):
             raise ValueError(f"--loop.bc.segment_order={self.loop.bc.segment_order}: choose fixed or free")
-        if causal:
+        if causal and self.loop.bc.codes == "inferred":  # the segmentation's codes (not the VAE's)
             run_codes(self.policy.latent_dim, self.loop.bc.segments, self.loop.bc.segment_order == "fixed")
         if self.loop.bc.first_frames < 0 or not 0.0 <= self.loop.bc.first_frames_share <= 1.0:
             raise ValueError(

@@ -122,10 +122,9 @@ def segment_codes(
 
 def run_codes(k: int, segments: int, ordered: bool) -> np.ndarray:
     """(segments, K) which codes each run of a demonstration may take. Ordered: run j the j-th block
-    of k / segments codes. Without the order, on the
-    mixed demonstrations a pass side and the corner lane on that side could end up one code (both
-    hold the car there): with every cut within 5 frames of the hidden labels', the codes agreed with
-    them on only 0.67-0.75 of the frames."""
+    of k / segments codes. Without the order, on the mixed demonstrations a pass side and the corner
+    lane on that side could end up one code (both hold the car there): with every cut within 5 frames
+    of the hidden labels', the codes agreed with them on only 0.67-0.75 of the frames."""
     if not ordered:
         return np.ones((segments, k), dtype=bool)
     if k % segments:
