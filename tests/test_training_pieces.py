@@ -111,6 +111,22 @@ def test_reward_terms_are_what_the_config_says():
     assert torch.allclose(gail.total, 1.2 + 0.2 * critic + torch.tensor([0.0, 0.0, -200.0]))
 
 
+def test_progress_term_pays_per_metre_raced_and_needs_the_metres():
+    """The reward for fast driving (InfoGAIL's Table 2): progress_weight x the metres of each step, the
+    metres read from the env's reward without its failure penalty."""
+    path = Path(observations={}, actions=np.zeros((3, 3)), latents=None, env_rewards=np.array([2.0, 1.5, 0.5 - 200.0]),
+                terminated=True, final_observation={}, seed=0)  # fmt: skip
+    assert path.metres.tolist() == [2.0, 1.5, 0.5]
+    critic, failed = torch.zeros(3), torch.as_tensor(path.failed)
+    config = RewardConfig(survival_bonus=0.0, critic_weight=0.0, progress_weight=0.5)
+    terms = adversarial_reward(critic, None, failed, config, torch.as_tensor(path.metres))
+    assert terms.progress.tolist() == [1.0, 0.75, 0.25]
+    assert terms.total.tolist() == [1.0, 0.75, 0.25 - 200.0]
+    with pytest.raises(ValueError, match="metres"):
+        adversarial_reward(critic, None, failed, config)
+    assert adversarial_reward(critic, None, failed, RewardConfig()).progress.tolist() == [0.0, 0.0, 0.0]
+
+
 def _path(length: int, seed: int, terminated: bool) -> Path:
     observations = {"observation.state": np.full((length, 10), seed, dtype=np.float32)}
     return Path(

@@ -262,7 +262,8 @@ def score_path(policy, batch_of: Batcher, path: RolloutPath, loop, k: int, causa
             prev_latent = None if prev is None else torch.as_tensor(prev[rows], device=batch_of.device)
             log_q.append(log_posterior(policy.posterior_logits(small, small["action"], prev_latent), latent))
     failed = torch.as_tensor(path.failed, device=batch_of.device)
-    terms = adversarial_reward(torch.cat(scores), torch.cat(log_q) if log_q else None, failed, loop.reward)
+    metres = torch.as_tensor(path.metres, device=batch_of.device)
+    terms = adversarial_reward(torch.cat(scores), torch.cat(log_q) if log_q else None, failed, loop.reward, metres)
     values = torch.cat(values)
     last_value = 0.0
     if not path.terminated:  # cut by the frame limit: bootstrap from the baseline
@@ -368,6 +369,7 @@ def path_metrics(paths, scored, gamma: float, k: int) -> dict:
         "failure_rate": float(np.mean([p.terminated for p in paths])),
         "critic_term": float(np.mean([s["terms"].critic.mean() for s in scored])),
         "posterior_term": float(np.mean([s["terms"].posterior.mean() for s in scored])),
+        "progress_term": float(np.mean([s["terms"].progress.mean() for s in scored])),
     }  # fmt: skip
     coded = [p for p in paths if p.code >= 0]
     for code in range(k if coded else 0):

@@ -14,6 +14,8 @@ import numpy as np
 import torch
 from lerobot_policy_torcs.common.networks import downsample
 
+from torcs_lerobot.envs.torcs_env import FAILURE_REWARD
+
 IMAGE_KEY = "observation.image"
 
 
@@ -44,6 +46,11 @@ class Path:
         mask = np.zeros(len(self), dtype=bool)
         mask[-1] = self.terminated
         return mask
+
+    @property
+    def metres(self) -> np.ndarray:
+        """(T,) metres raced on each step: the env's reward without its failure penalty."""
+        return self.env_rewards - np.where(self.failed, FAILURE_REWARD, 0.0)
 
 
 def to_policy_batch(observations: dict[str, np.ndarray | torch.Tensor], device: torch.device | str) -> dict:
