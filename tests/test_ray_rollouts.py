@@ -129,7 +129,7 @@ from torcs_lerobot.training.ray_rollouts import RayRollouts
 from pathlib import Path
 trained = Path({str(trained)!r})
 policy, pre, post, _ = _policy(trained)
-specs = _specs(20)
+specs = _specs(60)
 env = ENV | {{"max_frames": 60}}
 rollouts = RayRollouts(policy, pre, post, env, 2, False, address={cluster.address!r}, workers=2)
 print("READY", flush=True)
@@ -152,7 +152,9 @@ print("SAME", flush=True)
             time.sleep(0.2)
         driver.stdin.write("go\n")
         driver.stdin.flush()
-        time.sleep(1.0)  # both workers are driving (20 episodes of 60 frames take longer than this)
+        # Both workers are driving: 60 episodes of 60 frames take several seconds even on a fast, idle machine
+        # (20 were once over before the node was down, and nothing was left to retry).
+        time.sleep(1.0)
         cluster.kill_node(1)
         driver.wait(timeout=300)  # never hangs: the lost chunk goes to the worker left
         reader.join(timeout=10)
