@@ -297,13 +297,24 @@ def _record(name: str, seed: str, result: dict | None = None) -> dict:
         return runs
 
 
+def parse_runs(wanted: str) -> list[tuple[str, str]]:
+    """LEARNING_RUNS ("name:seed,name:seed") as (name, seed) pairs, every one checked before any work."""
+    runs, known = [], sorted({*available_presets(), *LEROBOT_TRAIN_RUNS})
+    for item in wanted.split(","):
+        name, _, seed = item.strip().partition(":")
+        if name not in known or not seed.isdigit():
+            raise ValueError(f"LEARNING_RUNS={wanted}: bad item {item!r}; give NAME:SEED items (seed a whole number), "
+                             f"NAME one of {', '.join(known)}")  # fmt: skip
+        runs.append((name, seed))
+    return runs
+
+
 def run() -> dict:
     wanted = os.environ.get("LEARNING_RUNS", "infogail_pass:1,infogail_pass:2,infogail_pass:3")
     eval_only = os.environ.get("LEARNING_EVAL_ONLY") == "1"
     on_torcs = os.environ.get("LEARNING_TORCS_EVAL") == "1"  # also (or, with EVAL_ONLY, only) on stock TORCS
     torcs_camera = os.environ.get("LEARNING_TORCS_CAMERA_EVAL") == "1"  # the same with TORCS's own pixels
-    for item in wanted.split(","):
-        name, seed = item.split(":")
+    for name, seed in parse_runs(wanted):
         out = WORK / f"{name}_s{seed}"
         recorded = _record(name, seed).get(name, {}).get("seeds", {}).get(seed, {})
         minutes = recorded.get("training_minutes")

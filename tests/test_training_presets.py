@@ -68,3 +68,12 @@ def test_a_bad_preset_names_the_ones_there_are():
         expand_preset(["--preset=nope"])
     with pytest.raises(ValueError, match="not both"):
         expand_preset(["--preset=infogail_pass", "--config_path=x.json"])
+
+
+def test_the_learning_benchmark_checks_every_run_it_is_asked_for_before_any_work():
+    from benchmarks.bench_learning import parse_runs
+
+    assert parse_runs("infogail_pass:1, bc_traffic:2") == [("infogail_pass", "1"), ("bc_traffic", "2")]
+    for bad in ("infogail_pass:1,infogail_pas:2", "infogail_pass", "infogail_pass:x"):
+        with pytest.raises(ValueError, match=r"LEARNING_RUNS=.*: bad item .*NAME one of .*causal_infogail_mixed"):
+            parse_runs(bad)
