@@ -29,6 +29,7 @@ import sys
 import time
 from pathlib import Path
 
+from torcs_lerobot.training.checkpoint import chosen_checkpoint
 from torcs_lerobot.training.presets import available_presets, preset_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -177,13 +178,13 @@ def train(name: str, seed: int, out: Path) -> float:
 
 
 def evaluate_on_torcs(name: str, out: Path, camera: str = "ours") -> dict:
-    """torcs-eval of the run's last checkpoint on stock TORCS through our robot (`--backend=torcs`;
-    `camera="ours"` renders our camera from TORCS's poses, "torcs" reads TORCS's own pixels): how what
-    was learnt in the embedded simulator carries over."""
+    """torcs-eval of the run's checkpoint (`best` where it selected one) on stock TORCS through our robot
+    (`--backend=torcs`; `camera="ours"` renders our camera from TORCS's poses, "torcs" reads TORCS's own
+    pixels): how what was learnt in the embedded simulator carries over."""
     _, family, _ = run_spec(name)
     suffix = "_eval_torcs" + ("_camera" if camera == "torcs" else "")
     eval_dir = out.parent / f"{out.name}{suffix}"
-    _console("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", f"--task={family}",
+    _console("torcs-eval", f"--policy.path={chosen_checkpoint(out) / 'pretrained_model'}", f"--task={family}",
              f"--episodes={TORCS_EPISODES}", "--expert_episodes=20", "--videos=1", "--backend=torcs",
              f"--camera={camera}", f"--output_dir={eval_dir}", log=out.with_suffix(f".{suffix[1:]}.log"))  # fmt: skip
     report = json.loads((eval_dir / "eval.json").read_text())
@@ -200,11 +201,13 @@ def _summary(summary: dict) -> dict:
 
 
 def evaluate(name: str, out: Path, minutes: float | None) -> dict:
-    """torcs-eval of the run's last checkpoint; the numbers kept in learning.json."""
+    """torcs-eval of the run's checkpoint (`best` where the loop selected one on held-back training
+    seeds, else the last); the numbers kept in learning.json."""
     _, family, _ = run_spec(name)
     frames = {"traffic": 500, "mixed": 140}.get(family, 60)
     eval_dir = out.parent / f"{out.name}_eval"
-    _console("torcs-eval", f"--policy.path={out / 'checkpoints/last/pretrained_model'}", f"--task={family}",
+    checkpoint = chosen_checkpoint(out)
+    _console("torcs-eval", f"--policy.path={checkpoint / 'pretrained_model'}", f"--task={family}",
              "--episodes=100", "--expert_episodes=20", f"--max_frames={frames}", f"--output_dir={eval_dir}",
              log=out.with_suffix(".eval.log"))  # fmt: skip
     report = json.loads((eval_dir / "eval.json").read_text())
@@ -226,11 +229,21 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
         "demonstrations_per_setting": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES),
         "demonstrations_perturb_steer": perturb_steer_of(name),
         "episodes_trained": last.get("episodes"), "last_training_row": last,
+        "evaluated_checkpoint": checkpoint.name, "selection": selection_rows(rows),
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
         "per_code": {c: _summary(s) for c, s in report["per_code"].items()},
         "experts": _summary(report["experts"]["overall"]),
         **{k: report[k] for k in keep if k in report},
     }  # fmt: skip
+
+
+def selection_rows(rows: list[dict]) -> list[dict]:
+    """The training rows' checkpoint selection drives (training/selection.py): iteration and select_*."""
+    return [
+        {k: v for k, v in row.items() if k == "iteration" or k.startswith("select_")}
+        for row in rows
+        if "select_score" in row
+    ]
 
 
 def measures(result: dict) -> dict:

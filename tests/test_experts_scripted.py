@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 from torcs_lerobot.episodes import behaviour_of, judge_episode
+from torcs_lerobot.episodes.progress import PASSED_CAR, SETTLE_TOLERANCE
+from torcs_lerobot.episodes.traffic import TrafficTracker
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.rollout import drive_episode, frame_env
 from torcs_lerobot.tasks import STATED_TASKS, SUBTASKS, make_scenario, task_label, task_spec
@@ -37,6 +39,17 @@ def test_mixed_labels_change_within_the_episode():
     assert labels[0] == pass_id and switch > 10
     assert (labels[switch:] == turn_id).all()
     assert behaviour_of("pass_left", rollout.views) == 1 and behaviour_of("turn_inside", rollout.views) == 1
+
+
+@pytest.mark.parametrize("seed", range(4))  # the four pass side / corner lane combinations
+def test_mixed_merges_back_onto_the_slower_cars_line_well_inside_the_tolerance(seed):
+    """The pass counts within SETTLE_TOLERANCE of the slower car's line; the expert drives its merge to
+    the end before it heads for the corner lane, so the demonstrations show the merge, not a graze."""
+    _, rollout = scripted_episode("mixed", seed)
+    tracker = TrafficTracker(rollout.views[0].track)
+    offsets = [abs(t.lateral[0] - t.lateral[PASSED_CAR]) for t in map(tracker.update, rollout.views)
+               if 5.0 <= -t.gap(PASSED_CAR) <= 40.0]  # fmt: skip
+    assert offsets and min(offsets) < SETTLE_TOLERANCE / 2
 
 
 def test_lap_drives_a_whole_lap_without_incident():

@@ -134,6 +134,27 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
     assert resumed["next_seed"] > state["next_seed"]
 
 
+def test_checkpoint_selection_on_held_back_training_seeds_points_best_at_the_top_scorer(pass_datasets, tmp_path):  # noqa: F811
+    out = tmp_path / "run"
+    root = f"{pass_datasets['pass_left']},{pass_datasets['pass_right']}"
+    # the held-back seed is the rollouts' first one: they must go around it
+    run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", "--env.vectorization=sync",
+                *TINY_NETS, *TINY_LOOP, "--loop.iterations=3", "--save_freq=10", "--env.first_seed=4",
+                "--loop.select.every=2", "--loop.select.episodes=1", "--loop.select.first_seed=4")  # fmt: skip
+    rows = metrics_of(out)
+    assert [r["iteration"] for r in rows if "select_score" in r] == [1, 2, 3]  # the first, every 2nd, the last
+    assert all(0.0 <= r["select_score"] <= r["select_success"] <= 1.0 and r["seconds_select"] > 0 for r in rows)
+    assert 4 not in {json.loads(line)["seed"] for line in (out / "episodes.jsonl").read_text().splitlines()}
+    top = max(rows, key=lambda r: (r["select_score"], r["select_dist"], -r["iteration"]))
+    assert [r["iteration"] for r in rows if r["select_best"]][-1] == top["iteration"]
+    best = out / "checkpoints" / "best"
+    assert best.is_symlink() and best.resolve().name == f"{top['iteration']:06d}"
+    assert (best / "pretrained_model" / "model.safetensors").exists()
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["000001", "000002", "000003", "best", "last"]
+    state = json.loads((out / "checkpoints/last/training_state/loop_state.json").read_text())
+    assert state["best"]["iteration"] == top["iteration"]
+
+
 def test_gail_with_ppo(pass_datasets, tmp_path):  # noqa: F811
     out = tmp_path / "run"
     run_console("torcs-train", *common("gail", pass_datasets["pass_left"], out), "--env.task=pass_left",

@@ -12,6 +12,7 @@ from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import RewardConfig, adversarial_reward, log_posterior
 from torcs_lerobot.training.rollout import next_training_seed, rollout_seeds
+from torcs_lerobot.training.selection import SelectionConfig, is_better, selection_score, selection_specs
 from torcs_lerobot.training.trpo import TrpoConfig, conjugate_gradient, trpo_step
 
 
@@ -165,3 +166,35 @@ def test_rollout_seeds_repeat_each_seed_and_stay_in_the_training_seeds():
     assert next_training_seed(last) == TRAIN_SEEDS.start  # what a checkpoint records after the last seed
     with pytest.raises(ValueError, match="outside TRAIN_SEEDS"):
         next(rollout_seeds(TRAIN_SEEDS.stop))
+
+
+def test_rollouts_skip_the_seeds_held_back_for_checkpoint_selection():
+    select = SelectionConfig(every=5, episodes=3, first_seed=10)
+    stream = rollout_seeds(9, repeat=1, reserved=select.reserved_seeds())
+    assert [next(stream) for _ in range(3)] == [9, 13, 14]
+    assert SelectionConfig(every=0, first_seed=10).reserved_seeds() == range(0)  # selection off: nothing held back
+    assert [select.due(i, last=False) for i in range(1, 11)] == [i in (1, 5, 10) for i in range(1, 11)]
+    assert select.due(7, last=True) and not SelectionConfig().due(1, last=True)
+    with pytest.raises(ValueError, match="leave TRAIN_SEEDS"):
+        SelectionConfig(every=1, episodes=5, first_seed=TRAIN_SEEDS.stop - 2).validate()
+    with pytest.raises(ValueError, match="select.every"):
+        SelectionConfig(every=-1).validate()
+
+
+def test_selection_drives_each_held_back_seed_per_code_without_noise_and_scores_the_whole_task():
+    specs = selection_specs(SelectionConfig(every=1, episodes=2, first_seed=50), codes=[0, 1])
+    assert [(s.seed, s.code, s.noise_scale) for s in specs] == [(50, 0, 0.0), (51, 0, 0.0), (50, 1, 0.0), (51, 1, 0.0)]
+
+    def path(code, behaviour, success, dist):
+        p = _path(2, 0, terminated=False)
+        p.code, p.behaviour, p.is_success_own_sides, p.dist_raced = code, behaviour, success, dist
+        return p
+
+    # every episode done, but both codes show the same behaviour: half the score
+    same = selection_score([path(0, 0, True, 10.0), path(1, 0, True, 10.0)], k=2)
+    assert same["select_success"] == 1.0 and same["select_code_acc"] == 0.5 and same["select_score"] == 0.5
+    apart = selection_score([path(0, 1, True, 8.0), path(1, 0, False, 8.0)], k=2)
+    assert apart["select_score"] == 0.5 and apart["select_dist"] == 8.0
+    assert is_better(same, None) and not is_better(apart, same) and is_better(same, apart)  # ties: the longer drive
+    uncoded = selection_score([path(-1, -1, True, 5.0), path(-1, -1, False, 5.0)], k=4)
+    assert uncoded["select_score"] == 0.5 and uncoded["select_code_acc"] == 1.0

@@ -9,7 +9,7 @@ import lerobot_policy_torcs  # noqa: F401  (registers the policy types draccus d
 import pytest
 from lerobot.configs import parser
 
-from torcs_lerobot.tasks import family_of
+from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS, family_of
 from torcs_lerobot.training.config import TYPES, TorcsTrainConfig
 from torcs_lerobot.training.presets import PRESETS_DIR, available_presets, expand_preset, preset_path
 
@@ -37,6 +37,14 @@ def test_a_preset_parses_and_the_command_line_overrides_it(monkeypatch, tmp_path
     assert family_of(cfg.env.task) == cfg.env.task  # presets train a family, never a stated side
     assert tuple(cfg.env.image_size) == (56, 100) and cfg.time_limit_min is not None
     assert cfg.time_limit_min <= 30  # the learning benchmark's per-run budget on a 2-core machine
+    held_back = cfg.loop.select.reserved_seeds()  # checkpoint selection's seeds, where it selects
+    assert all(seed in TRAIN_SEEDS and seed not in EVAL_SEEDS for seed in held_back)
+
+
+def test_the_mixed_preset_hands_on_the_checkpoint_that_drove_best_on_held_back_training_seeds(monkeypatch, tmp_path):
+    cfg = parsed(monkeypatch, "--preset=causal_infogail_mixed", f"--output_dir={tmp_path}")
+    assert cfg.loop.select.every > 0 and len(cfg.loop.select.reserved_seeds()) == cfg.loop.select.episodes
+    assert cfg.loop.bc.steps == 4000  # the BC start the selection can keep (docs/training.md, "Mixed")
 
 
 def test_the_pass_preset_reads_the_opponents_and_regularises_with_bc(monkeypatch, tmp_path):

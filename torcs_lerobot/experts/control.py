@@ -38,6 +38,10 @@ class LateralPath:
     def at(self, s: float) -> float:
         return self.origin + (self.target - self.origin) * smootherstep((s - self.start_s) / self.distance)
 
+    def changing(self, s: float) -> bool:
+        """Whether a lane change is still under way at `s`."""
+        return s < self.start_s + self.distance
+
     def change(self, s: float, target: float, distance: float) -> None:
         self.origin = self.at(s)
         self.start_s = s

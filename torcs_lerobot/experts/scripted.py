@@ -73,7 +73,7 @@ class ScriptedExpert:
         s = float(traffic.s[0])
 
         target = self._target_lateral(traffic)
-        if target is not None and abs(target - self.path.target) > 0.25:
+        if target is not None and abs(target - self.path.target) > 0.25 and not self._merging_back(s):
             # In traffic the ego often pulls out from behind a slow car and speeds up during the change:
             # plan its length at the cruise speed, or it would be over in a fraction of LANE_CHANGE_TIME.
             change_speed = max(speed, self.cruise) if self.task == "traffic" else speed
@@ -91,6 +91,13 @@ class ScriptedExpert:
     def label(self, view: DrivingView) -> int:
         self.progress.update(self.traffic.update(view))
         return frame_label(self.task, self.progress)
+
+    def _merging_back(self, s: float) -> bool:
+        """After a pass, the lane change back onto the slower car's line is driven to its end before the
+        next sub-task's: the pass counts once the ego is within SETTLE_TOLERANCE of that line, and an
+        expert that turned away there would show a merge that only grazes it (mixed)."""
+        index = self.progress.index
+        return index > 0 and self.progress.subtasks[index - 1].startswith("pass") and self.path.changing(s)
 
     def _target_lateral(self, traffic: Traffic) -> float | None:
         """The offset the current sub-task wants; None keeps the current path."""

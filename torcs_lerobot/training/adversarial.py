@@ -32,7 +32,12 @@ from torcs_lerobot.training.bc_init import (
 )
 from torcs_lerobot.training.buffer import Path as RolloutPath
 from torcs_lerobot.training.buffer import PathBuffer, downsampled_for_critic, stack_paths, take
-from torcs_lerobot.training.checkpoint import last_checkpoint, load_loop_state, save_checkpoint
+from torcs_lerobot.training.checkpoint import (
+    last_checkpoint,
+    load_loop_state,
+    save_checkpoint,
+    update_best_checkpoint,
+)
 from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
 from torcs_lerobot.training.factory import Batcher, build_policy
@@ -51,6 +56,7 @@ from torcs_lerobot.training.rollout import (
     next_training_seed,
     rollout_seeds,
 )
+from torcs_lerobot.training.selection import is_better, selection_score, selection_specs
 from torcs_lerobot.training.trpo import kl_hessian_product, trpo_step
 
 log = logging.getLogger(__name__)
@@ -92,7 +98,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         optimizers["actor"] = torch.optim.Adam(policy.actor_parameters(), lr=loop.ppo_lr)
 
     first_seed = cfg.env.first_seed if cfg.env.first_seed is not None else max(expert.seeds, default=-1) + 1
-    state = {"iteration": 0, "next_seed": first_seed, "episodes": 0, "demo_codes": None}
+    state = {"iteration": 0, "next_seed": first_seed, "episodes": 0, "demo_codes": None, "best": None}
     times = PhaseTimes()
     if resume_from is not None:
         state = load_loop_state(resume_from, optimizers)
@@ -115,7 +121,8 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     # Alternated codes drive each seed once per code: with one code per seed, a scenario that changes
     # with the seed's parity (turn: left- and right-hand corners) would always meet the same code.
     paired = codes is not None and loop.codes == "alternate"
-    seeds = rollout_seeds(state["next_seed"], repeat=k if paired else 1)
+    seeds = rollout_seeds(state["next_seed"], repeat=k if paired else 1, reserved=loop.select.reserved_seeds())
+    select_codes = list(range(k)) if k and not causal else [-1]
     buffer = PathBuffer(loop.buffer_size)
     metrics = MetricsLog(out)
     expert_probe = rng.choice(len(expert), size=min(512, len(expert)), replace=False)
@@ -123,6 +130,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     bar = tqdm(range(state["iteration"], loop.iterations), desc=f"{pcfg.type} {cfg.env.task}", unit="it",
                initial=state["iteration"], total=loop.iterations)  # fmt: skip
     t_last = time.monotonic() - t_start  # when the last iteration ended
+    select_seconds = 0.0  # how long the last selection drive took
     for iteration in bar:
         # 1. Rollouts: each episode on the next training seed, with the next code.
         policy.eval()
@@ -201,19 +209,33 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         if k and not causal:
             with times("metrics"):
                 row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, critic_expert, expert_probe, k)
+        state["iteration"] = iteration + 1
+        # Stop when another iteration as long as this one, and a last selection drive, would overrun the budget.
+        elapsed = time.monotonic() - t_start
+        needed = 2 * elapsed - t_last + select_seconds
+        out_of_time = cfg.time_limit_min is not None and needed > 60 * cfg.time_limit_min
+        last = state["iteration"] == loop.iterations or out_of_time
+        # 7. Checkpoint selection: the policy's mean on the held-back training seeds (training/selection.py).
+        selected = loop.select.due(state["iteration"], last)
+        if selected:
+            policy.eval()
+            with times("select"):
+                row |= selection_score(rollouts.collect(selection_specs(loop.select, select_codes)), k)
+            select_seconds = times.seconds["select"]
+            row["select_best"] = is_better(row, state.get("best"))
+            if row["select_best"]:
+                state["best"] = {key: row[key] for key in ("iteration", "select_score", "select_dist")}
+        t_last = time.monotonic() - t_start  # the next iteration is timed from here, without this drive
         metrics.write(row | times.row())
         bar.set_postfix(success=f"{row['success_rate']:.2f}", dist=f"{row['dist_mean']:.0f}",
                         ret=f"{row['return_discounted']:.1f}",
                         code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}",
                         w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip
-        state["iteration"] = iteration + 1
-        # Stop when another iteration as long as the last one would overrun the budget.
-        elapsed = time.monotonic() - t_start
-        out_of_time = cfg.time_limit_min is not None and elapsed + (elapsed - t_last) > 60 * cfg.time_limit_min
-        t_last = elapsed
-        if state["iteration"] % cfg.save_freq == 0 or state["iteration"] == loop.iterations or out_of_time:
-            save_checkpoint(out, state["iteration"], loop.iterations, cfg, policy, preprocessor, postprocessor,
-                            optimizers, state)  # fmt: skip
+        if state["iteration"] % cfg.save_freq == 0 or last or selected:
+            checkpoint_dir = save_checkpoint(out, state["iteration"], loop.iterations, cfg, policy, preprocessor,
+                                             postprocessor, optimizers, state)  # fmt: skip
+            if selected and row["select_best"]:
+                update_best_checkpoint(checkpoint_dir)
         if out_of_time:
             log.info("time limit of %.1f min reached after iteration %d", cfg.time_limit_min, state["iteration"])
             break

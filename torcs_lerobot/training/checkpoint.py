@@ -3,6 +3,7 @@
     OUT/checkpoints/<step>/pretrained_model/   config.json, model.safetensors, processors, train_config.json
     OUT/checkpoints/<step>/training_state/     optimizers, rng state, training_step.json, loop_state.json
     OUT/checkpoints/last -> <step>
+    OUT/checkpoints/best -> <step>      with --loop.select.every: the one that drove best (training/selection.py)
 
 The replay buffer is not saved: a resumed run refills it with its first iteration's rollouts.
 """
@@ -10,6 +11,7 @@ The replay buffer is not saved: a resumed run refills it with its first iteratio
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +26,7 @@ from lerobot.common.train_utils import (
 from lerobot.utils.constants import PRETRAINED_MODEL_DIR, TRAINING_STATE_DIR
 
 LOOP_STATE = "loop_state.json"
+BEST = "best"
 TRAIN_CONFIG = "train_config.json"
 
 
@@ -54,6 +57,20 @@ def save_checkpoint(
 
 def last_checkpoint(output_dir: Path) -> Path:
     return (output_dir / "checkpoints" / "last").resolve()
+
+
+def update_best_checkpoint(checkpoint_dir: Path) -> None:
+    """Point `checkpoints/best` at `checkpoint_dir` (a relative link, as lerobot's `last`)."""
+    link = checkpoint_dir.parent / BEST
+    if link.is_symlink():
+        link.unlink()
+    link.symlink_to(os.path.relpath(checkpoint_dir, link.parent))
+
+
+def chosen_checkpoint(output_dir: Path) -> Path:
+    """The checkpoint a run hands on: `best` where the run selected one, else `last`."""
+    checkpoints = Path(output_dir) / "checkpoints"
+    return (checkpoints / BEST if (checkpoints / BEST).exists() else checkpoints / "last").resolve()
 
 
 def load_loop_state(checkpoint_dir: Path, optimizers: dict[str, torch.optim.Optimizer]) -> dict:

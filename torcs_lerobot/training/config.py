@@ -22,6 +22,7 @@ from torcs_lerobot.training.expert import check_demonstrations
 from torcs_lerobot.training.reward import RewardConfig
 from torcs_lerobot.training.rollout import VECTORIZATIONS
 from torcs_lerobot.training.segments import run_codes
+from torcs_lerobot.training.selection import SelectionConfig
 from torcs_lerobot.training.trpo import TrpoConfig
 
 ADVERSARIAL_TYPES = ("gail", "infogail", "causal_infogail")
@@ -124,6 +125,8 @@ class AdversarialLoopConfig:
     bc_batch: int = 128
     reward: RewardConfig = field(default_factory=RewardConfig)
     bc: BCInitConfig = field(default_factory=BCInitConfig)
+    # Checkpoint selection on held-back training seeds (training/selection.py): checkpoints/best
+    select: SelectionConfig = field(default_factory=SelectionConfig)
     # causal_infogail: VAE pre-training on windows of consecutive frames of the mixed runs
     vae_steps: int = 300
     vae_window: int = 10
@@ -194,6 +197,7 @@ class TorcsTrainConfig:
         if self.loop.bc_weight < 0 or self.loop.bc_batch < 1:
             raise ValueError(f"--loop.bc_weight={self.loop.bc_weight} and --loop.bc_batch={self.loop.bc_batch}: "
                              "give a weight >= 0 and a batch of 1 or more")  # fmt: skip
+        self.loop.select.validate()
         if self.loop.codes not in ("alternate", "sample"):
             raise ValueError(f"--loop.codes={self.loop.codes}: choose alternate or sample")
         check_task(self.env.task)

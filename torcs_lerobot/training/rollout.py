@@ -34,11 +34,13 @@ Act = Callable[[dict[str, np.ndarray], np.ndarray | None, np.ndarray, np.ndarray
 
 @dataclass(frozen=True)
 class EpisodeSpec:
-    """What decides one rollout episode besides the weights: its seed, code (-1: none) and noise seed."""
+    """What decides one rollout episode besides the weights: its seed, code (-1: none), noise seed, and
+    the noise's scale (0: the policy's mean, as torcs-eval drives it; training/selection.py)."""
 
     seed: int
     code: int
     noise_seed: int
+    noise_scale: float = 1.0
 
 
 def episode_specs(n: int, seeds: Iterator[int], codes: Iterator[int] | None, run_seed: int, first_episode: int):
@@ -87,15 +89,16 @@ def make_vector_env(
     return gym.vector.AsyncVectorEnv([factory] * num_envs, autoreset_mode=mode, context="spawn")
 
 
-def rollout_seeds(first: int, repeat: int = 1) -> Iterator[int]:
+def rollout_seeds(first: int, repeat: int = 1, reserved: range = range(0)) -> Iterator[int]:
     """Training seeds from `first` on, each `repeat` times in a row, cycling within TRAIN_SEEDS:
-    never an evaluation seed."""
+    never an evaluation seed, nor one of `reserved` (the checkpoint selection's: training/selection.py)."""
     if first not in TRAIN_SEEDS:
         raise ValueError(f"first rollout seed {first} is outside TRAIN_SEEDS {TRAIN_SEEDS}")
     seed = first
     while True:
         assert seed not in EVAL_SEEDS
-        yield from itertools.repeat(seed, repeat)
+        if seed not in reserved:
+            yield from itertools.repeat(seed, repeat)
         seed = next_training_seed(seed)
 
 
@@ -171,6 +174,7 @@ def collect_paths(envs: gym.vector.VectorEnv, act: Act, specs: list[EpisodeSpec]
     # An env with no spec left replays its last one, unrecorded, until the others end.
     current = [min(i, len(specs) - 1) for i in range(n)]
     noise = [np.random.default_rng(specs[j].noise_seed) for j in current]
+    scale = np.array([specs[j].noise_scale for j in current], dtype=np.float32)
     observation, _ = envs.reset(seed=[specs[j].seed for j in current])
     observation = policy_observations(observation)
     latents = np.eye(latent_dim, dtype=np.float32)[[specs[j].code for j in current]] if coded else None
@@ -180,7 +184,7 @@ def collect_paths(envs: gym.vector.VectorEnv, act: Act, specs: list[EpisodeSpec]
     active = np.arange(n) < len(specs)
     started = np.ones(n, dtype=bool)
     while active.any():
-        step_noise = np.stack([g.standard_normal(ACTION_DIM, dtype=np.float32) for g in noise])
+        step_noise = np.stack([g.standard_normal(ACTION_DIM, dtype=np.float32) for g in noise]) * scale[:, None]
         actions, step_latents = act(observation, latents, started, step_noise)
         next_observation, rewards, terminated, truncated, infos = envs.step(actions)
         next_observation = policy_observations(next_observation)
@@ -204,6 +208,7 @@ def collect_paths(envs: gym.vector.VectorEnv, act: Act, specs: list[EpisodeSpec]
                 else:
                     active[i] = False
                 noise[i] = np.random.default_rng(specs[current[i]].noise_seed)
+                scale[i] = specs[current[i]].noise_scale
             if active.any():
                 reset_observation, _ = envs.reset(seed=[specs[j].seed for j in current], options={"reset_mask": done})
                 reset_observation = policy_observations(reset_observation)
