@@ -32,14 +32,16 @@ def _curve(rows: list[dict], keys: dict[str, str], ylabel: str, title: str, path
 
 
 def plot_training_curves(rows: list[dict], out_dir: str | Path, name: str = "") -> list[Path]:
-    """Success per code (the judge's, on training-seed rollouts), discounted return, mean distance per code
-    and posterior accuracy per iteration (metrics.jsonl rows)."""
+    """Success per code (the judge's, on training-seed rollouts, and the checkpoint selection's score where
+    the run selected), discounted return, mean distance per code and posterior accuracy per iteration
+    (metrics.jsonl rows)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     codes = sorted({int(key[len("dist_code") :]) for r in rows for key in r if key.startswith("dist_code")})
     prefix = f"{name} " if name else ""
     paths = [
-        _curve(rows, {"all": "success_rate", **{f"code {c}": f"success_code{c}" for c in codes}}, "success rate",
+        _curve(rows, {"all": "success_rate", **{f"code {c}": f"success_code{c}" for c in codes},
+                      "checkpoint selection (held-back seeds, no noise)": "select_score"}, "success rate",
                f"{prefix}success per code (training rollouts)", out_dir / "success_per_iteration.png"),
         _curve(rows, {"mean over paths": "return_discounted"}, "discounted return (training reward)",
                f"{prefix}discounted return", out_dir / "return_per_iteration.png"),
