@@ -39,8 +39,12 @@ def plot_training_curves(rows: list[dict], out_dir: str | Path, name: str = "") 
     out_dir.mkdir(parents=True, exist_ok=True)
     codes = sorted({int(key[len("dist_code") :]) for r in rows for key in r if key.startswith("dist_code")})
     prefix = f"{name} " if name else ""
+    # mixed: its scenarios state sides no input shows; the rate on the sides the driver chose is the one to read
+    own_sides = any(r.get("success_own_sides_rate") != r.get("success_rate") for r in rows)
     paths = [
-        _curve(rows, {"all": "success_rate", **{f"code {c}": f"success_code{c}" for c in codes},
+        _curve(rows, {"all": "success_rate",
+                      **({"all, on the sides the driver chose": "success_own_sides_rate"} if own_sides else {}),
+                      **{f"code {c}": f"success_code{c}" for c in codes},
                       "checkpoint selection (held-back seeds, no noise)": "select_score"}, "success rate",
                f"{prefix}success per code (training rollouts)", out_dir / "success_per_iteration.png"),
         _curve(rows, {"mean over paths": "return_discounted"}, "discounted return (training reward)",
