@@ -43,8 +43,11 @@ setup: $(STAMP) $(APT_STAMP) $(EXTRA_SETUP)
 demo: setup
 	$(PY) -m torcs_lerobot.demo --output outputs/demo
 
+# Two pytest-xdist workers, each test module on one worker (its module fixtures made once): the suite
+# keeps about one core busy, so two workers halve its wall time on a 2-core CI machine.
+PYTEST_WORKERS ?= 2
 test: setup
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile tests
 
 bench: setup
 	$(PY) -m benchmarks.run

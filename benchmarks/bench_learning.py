@@ -142,18 +142,22 @@ def demonstrations(family: str, perturb_steer: float = 0.0) -> list[Path]:
     for task in DEMOS[family]:
         root = WORK / "datasets" / (f"{task}_{episodes}" + (f"_perturb{perturb_steer:g}" if perturb_steer else ""))
         info, recorded_with = root / "meta" / "info.json", root.parent / f"{root.name}.fingerprint"
-        if (
-            not info.exists()
-            or json.loads(info.read_text())["total_episodes"] != episodes
-            or not recorded_with.exists()
-            or recorded_with.read_text() != fingerprint
-        ):
-            shutil.rmtree(root, ignore_errors=True)
-            root.parent.mkdir(parents=True, exist_ok=True)
-            _console("torcs-record", "--task", task, "--episodes", str(episodes),
-                     "--image-size", f"{IMAGE[0]}x{IMAGE[1]}", "--perturb-steer", str(perturb_steer),
-                     "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
-            recorded_with.write_text(fingerprint)
+        root.parent.mkdir(parents=True, exist_ok=True)
+        # Runs started together (LEARNING_RUNS=run:1 and run:2 in two processes) share the datasets: one
+        # records them while the others wait here.
+        with (root.parent / f"{root.name}.lock").open("w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if (
+                not info.exists()
+                or json.loads(info.read_text())["total_episodes"] != episodes
+                or not recorded_with.exists()
+                or recorded_with.read_text() != fingerprint
+            ):
+                shutil.rmtree(root, ignore_errors=True)
+                _console("torcs-record", "--task", task, "--episodes", str(episodes),
+                         "--image-size", f"{IMAGE[0]}x{IMAGE[1]}", "--perturb-steer", str(perturb_steer),
+                         "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
+                recorded_with.write_text(fingerprint)
         roots.append(root)
     return roots
 

@@ -2,16 +2,20 @@
 `torcs-record`, merged by the real `lerobot-edit-dataset`, made once per test session.
 
 The datasets live under pytest's session base temp folder, so every test module that imports the
-fixture reuses them (a module-level fixture imported into several modules would record twice).
+fixture reuses them (a module-level fixture imported into several modules would record twice). Under
+pytest-xdist (`make test`) each worker has a base temp folder of its own; the datasets then go to
+their common parent, recorded by whichever worker comes first while the other waits on a file lock.
 """
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from filelock import FileLock
 
 BIN = Path(sys.executable).parent
 IMAGE_SIZE = (32, 48)  # height, width: the recorder's smallest useful camera
@@ -31,9 +35,12 @@ def run_console(script: str, *args: str, timeout: float = 300, env: dict | None 
 @pytest.fixture(scope="session")
 def pass_datasets(tmp_path_factory) -> dict[str, Path]:
     """{"pass_left": root, "pass_right": root, "merged": root} (2 episodes x 60 frames each, 32x48)."""
-    base = tmp_path_factory.getbasetemp() / "policy_datasets"
+    session = tmp_path_factory.getbasetemp()
+    base = (session.parent if os.environ.get("PYTEST_XDIST_WORKER") else session) / "policy_datasets"
     roots = {task: base / task for task in ("pass_left", "pass_right")} | {"merged": base / "merged"}
-    if not (roots["merged"] / "meta" / "info.json").exists():
+    with FileLock(f"{base}.lock"):
+        if (roots["merged"] / "meta" / "info.json").exists():
+            return roots
         for task in ("pass_left", "pass_right"):
             repo = f"local/{task}"
             run_console("torcs-record", "--task", task, *RECORD_ARGS, "--root", roots[task], "--repo-id", repo)

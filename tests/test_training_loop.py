@@ -140,10 +140,15 @@ def test_checkpoint_selection_on_held_back_training_seeds_points_best_at_the_top
     # the held-back seed is the rollouts' first one: they must go around it
     run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", "--env.vectorization=sync",
                 *TINY_NETS, *TINY_LOOP, "--loop.iterations=3", "--save_freq=10", "--env.first_seed=4",
-                "--loop.select.every=2", "--loop.select.episodes=1", "--loop.select.first_seed=4")  # fmt: skip
+                "--loop.select.every=2", "--loop.select.episodes=1", "--loop.select.first_seed=4",
+                "--loop.select.versus_experts=true")  # fmt: skip
     rows = metrics_of(out)
     assert [r["iteration"] for r in rows if "select_score" in r] == [1, 2, 3]  # the first, every 2nd, the last
     assert all(0.0 <= r["select_score"] <= r["select_success"] <= 1.0 and r["seconds_select"] > 0 for r in rows)
+    # the distance against the scripted experts' on the held-back seed weighs the score, capped at 1
+    for r in rows:
+        versus = min(1.0, r["select_dist_vs_experts"])
+        assert r["select_score"] == pytest.approx(r["select_success"] * r["select_code_acc"] * versus)
     assert 4 not in {json.loads(line)["seed"] for line in (out / "episodes.jsonl").read_text().splitlines()}
     top = max(rows, key=lambda r: (r["select_score"], r["select_dist"], -r["iteration"]))
     assert [r["iteration"] for r in rows if r["select_best"]][-1] == top["iteration"]

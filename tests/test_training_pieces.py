@@ -6,13 +6,20 @@ import numpy as np
 import pytest
 import torch
 
+from torcs_lerobot.evaluation.policy_eval import expert_results
 from torcs_lerobot.tasks import TRAIN_SEEDS
 from torcs_lerobot.training.buffer import Path, PathBuffer, stack_paths
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.reward import RewardConfig, adversarial_reward, log_posterior
 from torcs_lerobot.training.rollout import next_training_seed, rollout_seeds
-from torcs_lerobot.training.selection import SelectionConfig, is_better, selection_score, selection_specs
+from torcs_lerobot.training.selection import (
+    SelectionConfig,
+    experts_distance,
+    is_better,
+    selection_score,
+    selection_specs,
+)
 from torcs_lerobot.training.trpo import TrpoConfig, conjugate_gradient, trpo_step
 
 
@@ -193,8 +200,31 @@ def test_selection_drives_each_held_back_seed_per_code_without_noise_and_scores_
     # every episode done, but both codes show the same behaviour: half the score
     same = selection_score([path(0, 0, True, 10.0), path(1, 0, True, 10.0)], k=2)
     assert same["select_success"] == 1.0 and same["select_code_acc"] == 0.5 and same["select_score"] == 0.5
-    apart = selection_score([path(0, 1, True, 8.0), path(1, 0, False, 8.0)], k=2)
-    assert apart["select_score"] == 0.5 and apart["select_dist"] == 8.0
+    # codes apart, but code 1 never does the task: the worst code's success, as the per-code targets read
+    apart = selection_score([path(0, 1, True, 8.0), path(1, 0, False, 8.0), path(1, 0, True, 8.0)], k=2)
+    assert apart["select_success"] == 0.5 and apart["select_score"] == 0.5 and apart["select_dist"] == 8.0
     assert is_better(same, None) and not is_better(apart, same) and is_better(same, apart)  # ties: the longer drive
     uncoded = selection_score([path(-1, -1, True, 5.0), path(-1, -1, False, 5.0)], k=4)
-    assert uncoded["select_score"] == 0.5 and uncoded["select_code_acc"] == 1.0
+    assert (
+        uncoded["select_score"] == 0.5 and uncoded["select_code_acc"] == 1.0 and "select_dist_vs_experts" not in uncoded
+    )
+
+
+def test_selection_versus_the_experts_weighs_a_slow_drive_down_and_caps_a_fast_one_at_one():
+    def path(code, dist):
+        p = _path(2, 0, terminated=False)
+        p.code, p.behaviour, p.is_success_own_sides, p.dist_raced = code, code, True, dist
+        return p
+
+    slow = selection_score([path(0, 60.0), path(1, 60.0)], k=2, experts_dist=80.0)
+    assert slow["select_dist_vs_experts"] == 0.75 and slow["select_score"] == 0.75
+    fast = selection_score([path(0, 90.0), path(1, 90.0)], k=2, experts_dist=80.0)
+    assert fast["select_dist_vs_experts"] == 1.125 and fast["select_score"] == 1.0
+    assert is_better(fast, slow) and not is_better(slow, fast)
+
+
+def test_the_experts_distance_on_the_held_back_seeds_covers_both_stated_tasks_of_the_family():
+    select = SelectionConfig(every=1, episodes=2, first_seed=9000)
+    both = experts_distance("turn", select, max_frames=20, fps=10, backend="embedded")
+    driven = [expert_results(task, [9000, 9001], 20) for task in ("turn_inside", "turn_outside")]
+    assert both > 0.0 and both == pytest.approx(np.mean([e.dist_raced for runs in driven for e in runs]))

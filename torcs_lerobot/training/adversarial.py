@@ -56,7 +56,7 @@ from torcs_lerobot.training.rollout import (
     next_training_seed,
     rollout_seeds,
 )
-from torcs_lerobot.training.selection import is_better, selection_score, selection_specs
+from torcs_lerobot.training.selection import experts_distance, is_better, selection_score, selection_specs
 from torcs_lerobot.training.trpo import kl_hessian_product, trpo_step
 
 log = logging.getLogger(__name__)
@@ -123,6 +123,9 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     paired = codes is not None and loop.codes == "alternate"
     seeds = rollout_seeds(state["next_seed"], repeat=k if paired else 1, reserved=loop.select.reserved_seeds())
     select_codes = list(range(k)) if k and not causal else [-1]
+    select_versus = None  # the experts' distance on the held-back seeds, when the score weighs it
+    if loop.select.every and loop.select.versus_experts:
+        select_versus = experts_distance(cfg.env.task, loop.select, cfg.env.max_frames, cfg.env.fps, cfg.env.backend)
     buffer = PathBuffer(loop.buffer_size)
     metrics = MetricsLog(out)
     expert_probe = rng.choice(len(expert), size=min(512, len(expert)), replace=False)
@@ -220,7 +223,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         if selected:
             policy.eval()
             with times("select"):
-                row |= selection_score(rollouts.collect(selection_specs(loop.select, select_codes)), k)
+                row |= selection_score(rollouts.collect(selection_specs(loop.select, select_codes)), k, select_versus)
             select_seconds = times.seconds["select"]
             row["select_best"] = is_better(row, state.get("best"))
             if row["select_best"]:

@@ -6,8 +6,12 @@ training seeds: 0.85 after the BC start, 0.45-0.60 a few iterations later; docs/
 block of training seeds that no rollout uses (`reserved_seeds`), and points `checkpoints/best` at the
 checkpoint that scored highest. This is early stopping on a validation set: EVAL_SEEDS stay unseen.
 
-The score is the share of episodes that do the whole task on the sides they chose, times, for a coded
-policy, how well its codes pick the behaviours (best one-to-one map); ties go to the longer mean distance.
+The score is the share of episodes that do the whole task on the sides they chose (for a coded policy,
+its worst code's share: the targets are per code), times, for a coded policy, how well its codes pick
+the behaviours (best one-to-one map); ties go to the longer mean distance. With
+`--loop.select.versus_experts`, the score is also multiplied by the mean distance as a fraction of the
+scripted experts' on the same seeds, capped at 1: on turn the loop slows the car as it trains (seed 3:
+67 m per rollout early, 60 m late), which success alone does not see.
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS
+from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS, family_tasks
 from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.rollout import EpisodeSpec
 
@@ -26,6 +30,7 @@ class SelectionConfig:
     every: int = 0  # iterations between selection drives (also after the first and the last); 0 = off
     episodes: int = 20  # per code (causal_infogail: in all, its encoder chooses the codes)
     first_seed: int = 9000  # the held-back block: first_seed .. first_seed + episodes - 1
+    versus_experts: bool = False  # also weigh the distance as a fraction of the scripted experts', capped at 1
 
     def validate(self) -> None:
         if self.every < 0 or self.episodes < 1:
@@ -55,13 +60,31 @@ def selection_specs(select: SelectionConfig, codes: list[int]) -> list[EpisodeSp
     return [EpisodeSpec(seed, code, noise_seed=0, noise_scale=0.0) for code in codes for seed in select.seeds()]
 
 
-def selection_score(paths, k: int) -> dict:
-    """The selection's measures of the paths driven on `selection_specs`: score, success, distance."""
-    success = float(np.mean([p.is_success_own_sides for p in paths]))
+def experts_distance(task: str, select: SelectionConfig, max_frames: int, fps: int, backend: str) -> float:
+    """The scripted experts' mean distance on the held-back seeds, over the family's stated tasks (turn:
+    inside and outside), as torcs-eval's `dist_vs_experts` measures it on EVAL_SEEDS."""
+    from torcs_lerobot.evaluation.policy_eval import expert_results  # evaluation builds on training, not back
+
+    runs = [
+        e for stated in family_tasks(task) for e in expert_results(stated, select.seeds(), max_frames, fps, backend)
+    ]
+    return float(np.mean([e.dist_raced for e in runs]))
+
+
+def selection_score(paths, k: int, experts_dist: float | None = None) -> dict:
+    """The selection's measures of the paths driven on `selection_specs`: score, success (the worst
+    code's), distance; with `experts_dist`, the distance's fraction of it also weighs the score."""
+    by_code = {code: [p.is_success_own_sides for p in paths if p.code == code] for code in {p.code for p in paths}}
+    success = float(min(np.mean(runs) for runs in by_code.values()))
     coded = [p for p in paths if p.code >= 0]
     code_acc = best_assignment_accuracy([p.code for p in coded], [p.behaviour for p in coded], k) if coded else 1.0
-    return {"select_score": success * code_acc, "select_success": success, "select_code_acc": code_acc,
-            "select_dist": float(np.mean([p.dist_raced for p in paths]))}  # fmt: skip
+    dist = float(np.mean([p.dist_raced for p in paths]))
+    row = {"select_success": success, "select_code_acc": code_acc, "select_dist": dist}
+    versus = 1.0
+    if experts_dist:
+        row["select_dist_vs_experts"] = dist / experts_dist
+        versus = min(1.0, row["select_dist_vs_experts"])
+    return {"select_score": success * code_acc * versus, **row}
 
 
 def is_better(row: dict, best: dict | None) -> bool:
