@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS, family_tasks
+from torcs_lerobot.experts import drive_episode, frame_env, make_expert
+from torcs_lerobot.tasks import EVAL_SEEDS, TRAIN_SEEDS, family_tasks, make_scenario
 from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.rollout import EpisodeSpec
 
@@ -62,13 +63,17 @@ def selection_specs(select: SelectionConfig, codes: list[int]) -> list[EpisodeSp
 
 def experts_distance(task: str, select: SelectionConfig, max_frames: int, fps: int, backend: str) -> float:
     """The scripted experts' mean distance on the held-back seeds, over the family's stated tasks (turn:
-    inside and outside), as torcs-eval's `dist_vs_experts` measures it on EVAL_SEEDS."""
-    from torcs_lerobot.evaluation.policy_eval import expert_results  # evaluation builds on training, not back
-
-    runs = [
-        e for stated in family_tasks(task) for e in expert_results(stated, select.seeds(), max_frames, fps, backend)
-    ]
-    return float(np.mean([e.dist_raced for e in runs]))
+    inside and outside), as torcs-eval's `dist_vs_experts` measures it on EVAL_SEEDS (driven here by the
+    experts' own loop, `drive_episode`: evaluation sits above training)."""
+    distances = []
+    for stated in family_tasks(task):
+        env = frame_env(stated, fps, backend, episode_steps=max_frames)
+        expert = make_expert("scripted", stated)
+        for seed in select.seeds():
+            rollout = drive_episode(expert, env, make_scenario(stated, seed), max_frames, seed)
+            distances.append(float(rollout.info["dist_raced"]))
+        env.close()
+    return float(np.mean(distances))
 
 
 def selection_score(paths, k: int, experts_dist: float | None = None) -> dict:
