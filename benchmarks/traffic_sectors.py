@@ -20,10 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from torcs_lerobot.episodes.traffic import TrafficTracker
-from torcs_lerobot.evaluation.policy_eval import make_eval_env
-from torcs_lerobot.experts import make_expert
+from torcs_lerobot.experts import drive_episode, frame_env, make_expert
 from torcs_lerobot.experts.scripted import TRAFFIC_LOOKAHEAD
-from torcs_lerobot.tasks import LANE_OFFSET, TRAIN_SEEDS
+from torcs_lerobot.tasks import LANE_OFFSET, TRAIN_SEEDS, make_scenario
 
 RANGES = ((20, 35), (35, 50), (50, 65), (65, 80))  # m ahead, centre to centre along the track
 
@@ -37,28 +36,20 @@ def sector_of(sectors: np.ndarray, distance: float) -> int | None:
 
 def count_sectors(seeds, max_frames: int = 500) -> dict:
     """{range: {"same": Counter(sector), "other": Counter(sector)}} over the expert's frames on `seeds`."""
-    env = make_eval_env("traffic", max_frames, (56, 100), observe_image=False, render_mode=None)
+    env = frame_env("traffic", episode_steps=max_frames)
     counts = {r: {"same": Counter(), "other": Counter()} for r in RANGES}
     for seed in seeds:
-        env.reset(seed=seed)
-        view = env.unwrapped.view
-        tracker, expert = TrafficTracker(view.track), make_expert("scripted", "traffic")
-        expert.reset(env.unwrapped.scenario, view)
-        done = False
-        while not done:
-            view = env.unwrapped.view
-            control, traffic = expert.act(view), tracker.update(view)
+        expert, scenario = make_expert("scripted", "traffic"), make_scenario("traffic", seed)
+        rollout = drive_episode(expert, env, scenario, max_frames, seed)
+        tracker = TrafficTracker(rollout.views[0].track)
+        for view, traffic in zip(rollout.views, tracker.update_many(rollout.views)):
             sectors = view.fields("opponents")
             for car in range(1, len(view.poses)):
                 lane = "same" if abs(traffic.lateral[car] - traffic.lateral[0]) < LANE_OFFSET - 0.5 else "other"
-                distance = float(np.hypot(*(view.poses[car, :2] - view.poses[0, :2])))
-                sector = sector_of(sectors, distance)
+                sector = sector_of(sectors, float(np.hypot(*(view.poses[car, :2] - view.poses[0, :2]))))
                 for low, high in RANGES:
                     if low <= traffic.gap(car) < high and sector is not None:
                         counts[(low, high)][lane][sector] += 1
-            action = np.array([control.steer, control.accel, control.brake], dtype=np.float32)
-            _, _, terminated, truncated, _ = env.step(action)
-            done = terminated or truncated
     env.close()
     return counts
 
