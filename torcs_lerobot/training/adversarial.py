@@ -40,6 +40,7 @@ from torcs_lerobot.training.checkpoint import (
 )
 from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
+from torcs_lerobot.training.mirror import with_mirrored
 from torcs_lerobot.training.factory import Batcher, build_policy
 from torcs_lerobot.training.fisher import gaussian_fisher_product, mean_jacobians
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
@@ -75,6 +76,9 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
 
     # -- Demonstrations, policy, optimisers ---------------------------------------------------------
     expert = load_expert_data(cfg.dataset.root, cfg.dataset.video_backend)
+    if cfg.dataset.mirror:
+        expert = with_mirrored(expert)
+        log.info("demonstrations: %d frames with their mirror images (--dataset.mirror)", len(expert))
     resume_from = last_checkpoint(out) if cfg.resume else None
     policy, preprocessor, postprocessor = build_policy(pcfg, expert.meta, expert.stats, resume_from)
     device = next(policy.parameters()).device

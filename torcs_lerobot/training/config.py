@@ -36,6 +36,10 @@ class ExpertDatasetConfig:
     # torcs-record's --perturb-steer the settings were measured with (the presets: DART-style
     # demonstrations); datasets recorded otherwise get a warning at start-up. None: not checked.
     perturb_steer: float | None = None
+    # Also learn from each demonstration's mirror image (training/mirror.py): a corner's inside lane
+    # in the other corner direction, a pass on the other side. Held in memory only; the datasets are
+    # not changed. Read by the adversarial loop (BC initialisation, critic, posterior).
+    mirror: bool = False
 
 
 @dataclass

@@ -1,0 +1,92 @@
+"""Mirror images of demonstrations: each drive reflected about the track's centre line.
+
+Why: the driving tasks are symmetric. A left-hand corner taken in its inside lane, mirrored, is a
+right-hand corner taken in its inside lane; a pass on the left, mirrored, is a pass on the right. So
+every demonstration is also a demonstration of its mirror image, and `--dataset.mirror` doubles the
+mission's 10 demonstrations per setting without recording more. Each mirrored frame is what the
+ego would have seen and done in the mirrored drive:
+
+- the camera flipped left to right;
+- the SCR variables that carry a side negated (angle, trackPos, speedY, the steering in the action
+  and the action history), the ray-like ones reversed (track range finders, focus rays, the 36
+  opponent sectors: sector i looks where sector 35 - i looked), the wheels of each axle swapped;
+- the evaluation-only label moved to its mirror meaning ("pass_left" <-> "pass_right"; a corner's
+  inside lane stays the inside lane), read from the datasets' own label names.
+
+The datasets on disk are not touched: the copies live only in the run's ExpertData.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from torcs_lerobot.training.buffer import IMAGE_KEY
+from torcs_lerobot.training.expert import LABEL_KEY, ExpertData
+
+NEGATED = {"angle", "trackPos", "speedY", "steer", "steer_t-1", "steer_t-2"}
+REVERSED = ("track", "focus", "opponents")  # vector fields whose element i mirrors to element size-1-i
+AXLE_SWAP = {"wheelSpinVel_0": "wheelSpinVel_1", "wheelSpinVel_1": "wheelSpinVel_0",  # FR <-> FL
+             "wheelSpinVel_2": "wheelSpinVel_3", "wheelSpinVel_3": "wheelSpinVel_2"}  # RR <-> RL  # fmt: skip
+SIDES = {"left": "right", "right": "left"}
+
+
+def mirror_names(names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(source column, sign) per column of a vector with these `names`, so that
+    mirrored = vector[:, source] * sign."""
+    position = {name: i for i, name in enumerate(names)}
+    sizes = {field: sum(name.startswith(f"{field}_") for name in names) for field in REVERSED}
+    source, sign = [], []
+    for name in names:
+        field, _, index = name.rpartition("_")
+        if field in REVERSED and index.isdigit():
+            partner = f"{field}_{sizes[field] - 1 - int(index)}"
+        else:
+            partner = AXLE_SWAP.get(name, name)
+        source.append(position[partner])
+        sign.append(-1.0 if name in NEGATED else 1.0)
+    return np.asarray(source), np.asarray(sign, dtype=np.float32)
+
+
+def mirror_label_map(label_names: dict[str, str]) -> dict[int, int]:
+    """Each label id to the id of its mirror meaning: a name with "left" or "right" in it maps to the
+    name with the other word; any other name (a corner's lane, free driving) to itself."""
+    by_name = {name: int(index) for index, name in label_names.items()}
+    mapping = {}
+    for name, index in by_name.items():
+        words = [SIDES.get(word, word) for word in name.replace("_", " _ ").split(" ")]
+        mirrored = " ".join(words).replace(" _ ", "_")
+        if mirrored not in by_name:
+            raise ValueError(
+                f"--dataset.mirror: the datasets' label {name!r} has no mirror label {mirrored!r} among "
+                f"{sorted(by_name)}; record both sides, or leave --dataset.mirror off"
+            )
+        mapping[index] = by_name[mirrored]
+    return mapping
+
+
+def with_mirrored(expert: ExpertData) -> ExpertData:
+    """The demonstrations followed by their mirror images, as episodes of their own."""
+    features = expert.meta.features
+    observations = {}
+    for key, values in expert.observations.items():
+        if key == IMAGE_KEY:
+            mirrored = values[..., ::-1]  # (N, 3, H, W): flip the width
+        else:
+            source, sign = mirror_names(list(features[key]["names"]))
+            mirrored = values[:, source] * sign.astype(values.dtype)
+        observations[key] = np.concatenate([values, mirrored])
+    source, sign = mirror_names(list(features["action"]["names"]))
+    actions = np.concatenate([expert.actions, expert.actions[:, source] * sign])
+    label_names = features.get(LABEL_KEY, {}).get("info", {}).get("labels", {})
+    mapping = mirror_label_map(label_names) if label_names else {}
+    mirrored_labels = np.array([mapping.get(int(label), int(label)) for label in expert.labels])
+    episodes = expert.episode_index
+    return replace(
+        expert,
+        observations=observations,
+        actions=actions.astype(np.float32),
+        labels=np.concatenate([expert.labels, mirrored_labels.astype(expert.labels.dtype)]),
+        episode_index=np.concatenate([episodes, episodes + episodes.max() + 1]),
+    )
