@@ -3,6 +3,8 @@ real recordings of that other side (torcs-record, the embedded simulator)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from _policy_fixtures import RECORD_ARGS, pass_datasets, run_console  # noqa: F401
@@ -55,12 +57,12 @@ def test_a_mirrored_pass_left_drives_like_the_recorded_pass_right(pass_datasets)
     left = load_expert_data(str(pass_datasets["pass_left"]))
     right = load_expert_data(str(pass_datasets["pass_right"]))
     both = with_mirrored(left)
-    mirrored = type(left)(
-        observations={key: value[len(left) :] for key, value in both.observations.items()},
-        actions=both.actions[len(left) :], labels=both.labels[len(left) :],
-        episode_index=both.episode_index[len(left) :], seeds=left.seeds, meta=left.meta, stats=left.stats,
+    n = len(left)
+    mirrored = replace(
+        both, observations={key: value[n:] for key, value in both.observations.items()}, actions=both.actions[n:],
+        labels=both.labels[n:], episode_index=both.episode_index[n:],
     )  # fmt: skip
-    assert len(both) == 2 * len(left) and len(np.unique(both.episode_index)) == 2 * len(np.unique(left.episode_index))
+    assert len(both) == 2 * n and len(np.unique(both.episode_index)) == 2 * len(np.unique(left.episode_index))
     assert set(mirrored.labels.tolist()) == set(right.labels.tolist()) != set(left.labels.tolist())
     # the side the slower car is seen on, the ego's offset on the track and its steering all match
     # the recorded pass on the right, not the one on the left
@@ -71,7 +73,9 @@ def test_a_mirrored_pass_left_drives_like_the_recorded_pass_right(pass_datasets)
         assert np.sign(track_pos[np.argmax(np.abs(track_pos))]) == sign  # widest offset: on the passing side
         assert np.sign(data.actions[:20, 0].sum()) == sign  # the first frames steer out to the side
     assert np.array_equal(mirrored.actions[:, 0], -left.actions[:, 0])
-    assert np.array_equal(_column(mirrored, STATE, "steer_t-1", AUX_NAMES), -_column(left, STATE, "steer_t-1", AUX_NAMES))
+    assert np.array_equal(
+        _column(mirrored, STATE, "steer_t-1", AUX_NAMES), -_column(left, STATE, "steer_t-1", AUX_NAMES)
+    )
     assert np.array_equal(mirrored.observations["observation.image"], left.observations["observation.image"][..., ::-1])
 
 

@@ -137,11 +137,15 @@ def test_infogail_trains_evaluates_and_resumes(pass_datasets, tmp_path):  # noqa
 def test_checkpoint_selection_on_held_back_training_seeds_points_best_at_the_top_scorer(pass_datasets, tmp_path):  # noqa: F811
     out = tmp_path / "run"
     root = f"{pass_datasets['pass_left']},{pass_datasets['pass_right']}"
-    # the held-back seed is the rollouts' first one: they must go around it
-    run_console("torcs-train", *common("infogail", root, out), "--env.task=pass", "--env.vectorization=sync",
-                *TINY_NETS, *TINY_LOOP, "--loop.iterations=3", "--save_freq=10", "--env.first_seed=4",
-                "--loop.select.every=2", "--loop.select.episodes=1", "--loop.select.first_seed=4",
-                "--loop.select.versus_experts=true")  # fmt: skip
+    # the held-back seed is the rollouts' first one: they must go around it; the demonstrations are
+    # also learnt as their mirror images (each pass_left one is a pass_right one too)
+    result = run_console(
+        "torcs-train", *common("infogail", root, out), "--env.task=pass", "--env.vectorization=sync", *TINY_NETS,
+        *TINY_LOOP, "--loop.iterations=3", "--save_freq=10", "--env.first_seed=4", "--loop.select.every=2",
+        "--loop.select.episodes=1", "--loop.select.first_seed=4", "--loop.select.versus_experts=true",
+        "--dataset.mirror=true",
+    )  # fmt: skip
+    assert "demonstrations: 480 frames with their mirror images" in result.stdout + result.stderr
     rows = metrics_of(out)
     assert [r["iteration"] for r in rows if "select_score" in r] == [1, 2, 3]  # the first, every 2nd, the last
     assert all(0.0 <= r["select_score"] <= r["select_success"] <= 1.0 and r["seconds_select"] > 0 for r in rows)

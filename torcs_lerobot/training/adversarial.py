@@ -40,11 +40,11 @@ from torcs_lerobot.training.checkpoint import (
 )
 from torcs_lerobot.training.config import TorcsTrainConfig
 from torcs_lerobot.training.expert import load_expert_data
-from torcs_lerobot.training.mirror import with_mirrored
 from torcs_lerobot.training.factory import Batcher, build_policy
 from torcs_lerobot.training.fisher import gaussian_fisher_product, mean_jacobians
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.metrics import MetricsLog, PhaseTimes, log_episodes
+from torcs_lerobot.training.mirror import with_mirrored
 from torcs_lerobot.training.optim import step
 from torcs_lerobot.training.ppo import ppo_loss
 from torcs_lerobot.training.ray_rollouts import RayRollouts

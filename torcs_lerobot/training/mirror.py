@@ -27,8 +27,7 @@ from torcs_lerobot.training.expert import LABEL_KEY, ExpertData
 
 NEGATED = {"angle", "trackPos", "speedY", "steer", "steer_t-1", "steer_t-2"}
 REVERSED = ("track", "focus", "opponents")  # vector fields whose element i mirrors to element size-1-i
-AXLE_SWAP = {"wheelSpinVel_0": "wheelSpinVel_1", "wheelSpinVel_1": "wheelSpinVel_0",  # FR <-> FL
-             "wheelSpinVel_2": "wheelSpinVel_3", "wheelSpinVel_3": "wheelSpinVel_2"}  # RR <-> RL  # fmt: skip
+AXLE_SWAP = {f"wheelSpinVel_{i}": f"wheelSpinVel_{i ^ 1}" for i in range(4)}  # FR <-> FL, RR <-> RL
 SIDES = {"left": "right", "right": "left"}
 
 
