@@ -4,6 +4,7 @@ real recordings of that other side (torcs-record, the embedded simulator)."""
 from __future__ import annotations
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -102,3 +103,9 @@ def test_a_mirrored_corner_is_the_other_corner_direction_in_the_same_lane(turn_i
         assert np.sign(both.actions[mirrored_rows, 0].sum()) == -np.sign(steer)
         mirrored_pos = both.observations[SENSORS][mirrored_rows, SCR_VECTOR_NAMES.index("trackPos")]
         assert np.sign(mirrored_pos[-20:].mean()) == np.sign(both.actions[mirrored_rows, 0].sum())
+
+
+def test_demonstrations_without_column_names_are_refused_with_the_fix(turn_inside):
+    unnamed = {key: {k: v for k, v in spec.items() if k != "names"} for key, spec in turn_inside.meta.features.items()}
+    with pytest.raises(ValueError, match="--dataset.mirror needs the column names of observation.state"):
+        with_mirrored(replace(turn_inside, meta=SimpleNamespace(features=unnamed)))

@@ -229,6 +229,8 @@ def start_up_error(script: str, *args: str) -> str:
 def test_bad_input_is_one_clear_line(tmp_path):
     args = ("--policy.type=infogail", "--policy.push_to_hub=false", f"--output_dir={tmp_path / 'o'}")
     assert "is not a LeRobot dataset" in start_up_error("torcs-train", *args, f"--dataset.root={tmp_path}")
+    ddpg = ("--policy.type=ddpg", *args[1:], "--dataset.mirror=true")
+    assert "--dataset.mirror: DDPG learns from the env" in start_up_error("torcs-train", *ddpg)
 
 
 @pytest.mark.parametrize(

@@ -216,6 +216,8 @@ class TorcsTrainConfig:
                     f"--env.ray_workers={self.env.ray_workers} and --env.ray_cpus_per_worker="
                     f"{self.env.ray_cpus_per_worker}: give 1 or more workers and a positive CPU share"
                 )
+        if self.dataset.mirror and self.policy.type == "ddpg":
+            raise ValueError("--dataset.mirror: DDPG learns from the env, not from the demonstrations; leave it off")
         if self.dataset.root:  # DDPG reads no frames: its camera size is free
             image_size = None if self.policy.type == "ddpg" else self.env.image_size
             check_demonstrations(self.dataset.root, self.env.task, image_size, self.env.fps, self.dataset.perturb_steer)

@@ -9,7 +9,9 @@ ego would have seen and done in the mirrored drive:
 - the camera flipped left to right;
 - the SCR variables that carry a side negated (angle, trackPos, speedY, the steering in the action
   and the action history), the ray-like ones reversed (track range finders, focus rays, the 36
-  opponent sectors: sector i looks where sector 35 - i looked), the wheels of each axle swapped;
+  opponent sectors: sector i looks where sector 35 - i looked), the wheels of each axle swapped, every
+  other column kept (speedX, rpm, gear, ...: torcs-record's names; a foreign dataset's own side-carrying
+  column would be kept too, so mirror only what torcs-record wrote);
 - the evaluation-only label moved to its mirror meaning ("pass_left" <-> "pass_right"; a corner's
   inside lane stays the inside lane), read from the datasets' own label names.
 
@@ -65,6 +67,17 @@ def mirror_label_map(label_names: dict[str, str]) -> dict[int, int]:
     return mapping
 
 
+def _names(features: dict, key: str) -> list[str]:
+    """The column names of `key` in the datasets' meta/info.json, which say what each column mirrors to."""
+    names = features.get(key, {}).get("names")
+    if not names:
+        raise ValueError(
+            f"--dataset.mirror needs the column names of {key} in the datasets' meta/info.json, and they have "
+            "none: record the demonstrations with torcs-record, or leave --dataset.mirror off"
+        )
+    return list(names)
+
+
 def with_mirrored(expert: ExpertData) -> ExpertData:
     """The demonstrations followed by their mirror images, as episodes of their own."""
     features = expert.meta.features
@@ -73,10 +86,10 @@ def with_mirrored(expert: ExpertData) -> ExpertData:
         if key == IMAGE_KEY:
             mirrored = values[..., ::-1]  # (N, 3, H, W): flip the width
         else:
-            source, sign = mirror_names(list(features[key]["names"]))
+            source, sign = mirror_names(_names(features, key))
             mirrored = values[:, source] * sign.astype(values.dtype)
         observations[key] = np.concatenate([values, mirrored])
-    source, sign = mirror_names(list(features["action"]["names"]))
+    source, sign = mirror_names(_names(features, "action"))
     actions = np.concatenate([expert.actions, expert.actions[:, source] * sign])
     label_names = features.get(LABEL_KEY, {}).get("info", {}).get("labels", {})
     mapping = mirror_label_map(label_names) if label_names else {}
