@@ -20,6 +20,7 @@ The datasets on disk are not touched: the copies live only in the run's ExpertDa
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -31,6 +32,7 @@ NEGATED = {"angle", "trackPos", "speedY", "steer", "steer_t-1", "steer_t-2"}
 REVERSED = ("track", "focus", "opponents")  # vector fields whose element i mirrors to element size-1-i
 AXLE_SWAP = {f"wheelSpinVel_{i}": f"wheelSpinVel_{i ^ 1}" for i in range(4)}  # FR <-> FL, RR <-> RL
 SIDES = {"left": "right", "right": "left"}
+SIDE_WORD = re.compile(r"(?<![a-z])(left|right)(?![a-z])")  # as a word of its own: "pass_left", "left lane"
 
 
 def mirror_names(names: list[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -56,8 +58,7 @@ def mirror_label_map(label_names: dict[str, str]) -> dict[int, int]:
     by_name = {name: int(index) for index, name in label_names.items()}
     mapping = {}
     for name, index in by_name.items():
-        words = [SIDES.get(word, word) for word in name.replace("_", " _ ").split(" ")]
-        mirrored = " ".join(words).replace(" _ ", "_")
+        mirrored = SIDE_WORD.sub(lambda side: SIDES[side.group()], name)
         if mirrored not in by_name:
             raise ValueError(
                 f"--dataset.mirror: the datasets' label {name!r} has no mirror label {mirrored!r} among "
