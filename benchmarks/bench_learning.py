@@ -36,7 +36,8 @@ ROOT = Path(__file__).resolve().parents[1]
 WORK = ROOT / "outputs" / "bench_learning"
 RESULTS = Path(__file__).parent / "results"
 BIN = Path(sys.executable).parent
-IMAGE = (56, 100)  # the presets' env.image_size: demonstrations are recorded at it
+IMAGE = (56, 100)  # the camera of the lerobot-train runs and of most presets: demonstrations are recorded at
+# each run's own (a preset's env.image_size), into datasets named for it where it is not IMAGE
 DEMOS = {"pass": ("pass_left", "pass_right"), "turn": ("turn_inside", "turn_outside"), "mixed": ("mixed",),
          "traffic": ("traffic",)}  # fmt: skip
 # Demonstrations per setting: the mission's 10 (torcs-record's default), 20 in traffic (InfoGAIL's Table 2).
@@ -133,14 +134,23 @@ def perturb_steer_of(name: str) -> float:
     return PERTURB_STEER.get(name, 0.0)
 
 
-def demonstrations(family: str, perturb_steer: float = 0.0) -> list[Path]:
+def image_size_of(name: str) -> tuple[int, int]:
+    """The camera run `name` trains on: its preset's env.image_size, else IMAGE."""
+    _, _, spec = run_spec(name)
+    return tuple(spec["env"].get("image_size", IMAGE)) if isinstance(spec, dict) else IMAGE
+
+
+def demonstrations(family: str, perturb_steer: float = 0.0, image_size: tuple[int, int] = IMAGE) -> list[Path]:
     """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0) and again
     when the code that records them changed (demo_fingerprint, kept beside each dataset); with
-    `perturb_steer`, recorded DART-style (`torcs-record --perturb-steer`) into datasets of their own."""
+    `perturb_steer`, recorded DART-style (`torcs-record --perturb-steer`), and at an `image_size` other
+    than IMAGE, into datasets of their own."""
     roots, fingerprint = [], demo_fingerprint()
     episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
+    height, width = image_size
     for task in DEMOS[family]:
-        root = WORK / "datasets" / (f"{task}_{episodes}" + (f"_perturb{perturb_steer:g}" if perturb_steer else ""))
+        name = f"{task}_{episodes}" + (f"_perturb{perturb_steer:g}" if perturb_steer else "")
+        root = WORK / "datasets" / (name + (f"_{height}x{width}" if tuple(image_size) != IMAGE else ""))
         info, recorded_with = root / "meta" / "info.json", root.parent / f"{root.name}.fingerprint"
         root.parent.mkdir(parents=True, exist_ok=True)
         # Runs started together (LEARNING_RUNS=run:1 and run:2 in two processes) share the datasets: one
@@ -155,7 +165,7 @@ def demonstrations(family: str, perturb_steer: float = 0.0) -> list[Path]:
             ):
                 shutil.rmtree(root, ignore_errors=True)
                 _console("torcs-record", "--task", task, "--episodes", str(episodes),
-                         "--image-size", f"{IMAGE[0]}x{IMAGE[1]}", "--perturb-steer", str(perturb_steer),
+                         "--image-size", f"{height}x{width}", "--perturb-steer", str(perturb_steer),
                          "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
                 recorded_with.write_text(fingerprint)
         roots.append(root)
@@ -165,7 +175,7 @@ def demonstrations(family: str, perturb_steer: float = 0.0) -> list[Path]:
 def train(name: str, seed: int, out: Path) -> float:
     """Train run `name` with training seed `seed` into `out`; returns the wall-clock minutes."""
     policy_type, family, spec = run_spec(name)
-    roots = demonstrations(family, perturb_steer_of(name))
+    roots = demonstrations(family, perturb_steer_of(name), image_size_of(name))
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     if policy_type == "torcs_bc":
@@ -231,7 +241,7 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     return {
         "training_minutes": minutes, "iterations": last.get("iteration"),
         "demonstrations_per_setting": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES),
-        "demonstrations_perturb_steer": perturb_steer_of(name),
+        "demonstrations_perturb_steer": perturb_steer_of(name), "image_size": list(image_size_of(name)),
         "episodes_trained": last.get("episodes"), "last_training_row": last,
         "evaluated_checkpoint": checkpoint.name, "selection": selection_rows(rows),
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},

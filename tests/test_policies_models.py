@@ -468,3 +468,40 @@ def test_previous_actions_false_holds_the_action_history_at_its_mean(dataset, ra
     preprocessor.save_pretrained(tmp_path, config_filename="pre.json")
     loaded = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="pre.json")
     torch.testing.assert_close(loaded(clone(batch))[STATE_KEY], held)
+
+
+def test_fovea_reads_its_band_at_full_resolution_beside_the_downsampled_frame(dataset, raw_batch, tmp_path):
+    """--policy.view_size / --policy.fovea: the CNN sees the frame downsampled, the fovea only its band, at
+    the recorded resolution; the policy saves and loads with them; a bad band or encoder is one clear error."""
+    from lerobot_policy_torcs.common.encoders import fovea_box
+
+    band = (0.25, 0.5, 0.25, 0.75)
+    policy, preprocessor, _ = build("infogail", dataset, latent_dim=2, view_size=(16, 24), fovea=band)
+    height, width = policy.config.image_shape[1:]
+    top, bottom, left, right = fovea_box(height, width, band)
+    assert (top, bottom, left, right) == (8, 16, 12, 36)  # the tests' 32x48 frames
+    batch = preprocessor(clone(raw_batch))
+    fovea = policy.actor.fovea
+    inside, outside = ({**batch, IMAGE_KEY: batch[IMAGE_KEY].clone()} for _ in range(2))
+    inside[IMAGE_KEY][:, :, top:bottom, left:right] += 1.0
+    outside[IMAGE_KEY][:, :, bottom:, :] += 1.0
+    latent = one_hot(torch.zeros(16, dtype=torch.long), 2)
+    with torch.no_grad():
+        reference = fovea(batch[IMAGE_KEY])
+        assert not torch.allclose(fovea(inside[IMAGE_KEY]), reference)
+        assert torch.equal(fovea(outside[IMAGE_KEY]), reference)
+        # ... while the downsampled whole frame still sees the change outside the band
+        assert not torch.equal(policy.mean_action(outside, latent), policy.mean_action(batch, latent))
+        assert policy.select_action(batch).shape == (16, 3)
+    policy.save_pretrained(tmp_path / "fovea")
+    loaded = type(policy).from_pretrained(tmp_path / "fovea")
+    assert loaded.config.fovea == band and loaded.config.view_size == (16, 24)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded.mean_action(batch, latent), policy.mean_action(batch, latent))
+
+    with pytest.raises(ValueError, match=r"bad --policy.fovea=\[0.5, 0.25, 0.25, 0.75\]: give \[top,bottom"):
+        build("torcs_bc", dataset, fovea=(0.5, 0.25, 0.25, 0.75))
+    with pytest.raises(ValueError, match=r"holds no pixel of a 32x48 frame: widen it"):
+        build("torcs_bc", dataset, fovea=(0.5, 0.51, 0.25, 0.75))
+    with pytest.raises(ValueError, match="--policy.fovea work with --policy.encoder=cnn"):
+        build("torcs_bc", dataset, fovea=band, encoder="resnet50")

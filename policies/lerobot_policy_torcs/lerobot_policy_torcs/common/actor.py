@@ -20,19 +20,22 @@ from lerobot_policy_torcs.common.config import (
     STATE_KEY,
     VisualPolicyConfig,
 )
-from lerobot_policy_torcs.common.encoders import SmallCNN, make_frozen_encoder
+from lerobot_policy_torcs.common.encoders import Fovea, SmallCNN, make_frozen_encoder
 from lerobot_policy_torcs.common.networks import SquashedHead, Trunk, init_small_, output_shape
 
 HUB_KWARGS = ("force_download", "resume_download", "proxies", "token", "cache_dir", "local_files_only", "revision")
 
 
 def make_trunk(config: VisualPolicyConfig, frozen: nn.Module | None, out_dim: int) -> Trunk:
-    """A trunk on the frozen encoder's map, or on the image through its own SmallCNN."""
+    """A trunk on the frozen encoder's map, or on the image through its own SmallCNN (at `view_size`,
+    beside a `fovea` where the config asks for them)."""
     encoder = None if frozen is not None else SmallCNN(config.cnn_channels)
     shape = output_shape(frozen, config.image_shape) if frozen is not None else config.image_shape
+    fovea = Fovea(config.image_shape, config.fovea, config.cnn_channels) if config.fovea else None
     trunk = Trunk(
-        encoder, shape, config.state_dim, config.latent_dim, config.trunk_channels, config.hidden_dims, out_dim
-    )
+        encoder, shape, config.state_dim, config.latent_dim, config.trunk_channels, config.hidden_dims, out_dim,
+        view_size=config.view_size, fovea=fovea,
+    )  # fmt: skip
     init_small_(trunk.mlp[-1])
     return trunk
 

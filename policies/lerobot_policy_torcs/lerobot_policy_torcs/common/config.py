@@ -117,9 +117,29 @@ class VisualPolicyConfig(TorcsPolicyConfig):
     # policy cannot copy its own last action (the copycat failure of behaviour cloning with action
     # history: de Haan et al. 2019, "Causal confusion in imitation learning"; Wen et al. 2020).
     previous_actions: bool = True
+    # The CNN sees the whole frame downsampled to this (height, width); None: as recorded. With `fovea`,
+    # e.g. view_size=[56,100] on 110x200 recordings: the CNN's cost of a 56x100 frame.
+    view_size: tuple[int, int] | None = None
+    # A band of the frame (top, bottom, left, right, as fractions of its height and width) that a second
+    # SmallCNN reads at full resolution, e.g. [0.35,0.55,0.25,0.75]: the horizon ahead, where a car 45 m
+    # away is a few pixels wide (encoders.Fovea says why). None: no fovea.
+    fovea: tuple[float, float, float, float] | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if (self.view_size or self.fovea) and self.encoder != "cnn":
+            raise ValueError(
+                f"--policy.view_size and --policy.fovea work with --policy.encoder=cnn (got {self.encoder!r})"
+            )
+        if self.view_size is not None and (len(self.view_size) != 2 or min(self.view_size) < 8):
+            raise ValueError(f"bad --policy.view_size={list(self.view_size)}: give [height,width], each >= 8")
+        if self.fovea is not None:
+            top, bottom, left, right = self.fovea if len(self.fovea) == 4 else (0, 0, 0, 0)
+            if not (0 <= top < bottom <= 1 and 0 <= left < right <= 1):
+                raise ValueError(
+                    f"bad --policy.fovea={list(self.fovea)}: give [top,bottom,left,right] as fractions of the "
+                    "frame, with 0 <= top < bottom <= 1 and 0 <= left < right <= 1, e.g. [0.35,0.55,0.25,0.75]"
+                )
         for name in ("encoder", "encoder_fallback"):
             if getattr(self, name) not in ENCODERS:
                 raise ValueError(f"bad --policy.{name}={getattr(self, name)!r}: choose one of {', '.join(ENCODERS)}")

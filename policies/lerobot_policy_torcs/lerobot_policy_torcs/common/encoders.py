@@ -1,4 +1,5 @@
-"""Visual encoders: a small CNN trained end to end, or ImageNet ResNet-50 cut after res4 (frozen).
+"""Visual encoders: a small CNN trained end to end, or ImageNet ResNet-50 cut after res4 (frozen), and a
+fovea (a full-resolution band of the frame beside a downsampled whole).
 
 InfoGAIL (Li, Song, Ermon 2017) feeds its policy the output of ResNet-50's last res4 block
 (`activation_40` in Keras; a 7x13x1024 map for a 110x200 frame). Both encoders have stride 16, so the
@@ -13,6 +14,7 @@ import torch
 from torch import nn
 
 from lerobot_policy_torcs.common.config import VisualPolicyConfig
+from lerobot_policy_torcs.common.networks import channels_last
 
 RESNET_CHANNELS = 1024
 logger = logging.getLogger(__name__)
@@ -34,6 +36,38 @@ class SmallCNN(nn.Module):
 
     def forward(self, image: torch.Tensor) -> torch.Tensor:
         return self.layers(image)
+
+
+def fovea_box(height: int, width: int, band: tuple[float, float, float, float]) -> tuple[int, int, int, int]:
+    """Pixel rows and columns (top, bottom, left, right) of `band`, given as fractions of a frame."""
+    top, bottom, left, right = band
+    return round(top * height), round(bottom * height), round(left * width), round(right * width)
+
+
+class Fovea(nn.Module):
+    """A band of the frame read at full resolution by its own SmallCNN, flattened.
+
+    Why: a car 45 m ahead, where the traffic experts decide to change lanes, sits on the horizon. In a
+    110x200 frame it is about 5x3 pixels and 15 pixels off the centre when it is in the other lane; in
+    the 56x100 frame a CPU-sized CNN reads it is 2x1 pixels. The band keeps those pixels at a fraction
+    of the cost of running the CNN on the whole full-resolution frame.
+    """
+
+    def __init__(
+        self, image_shape: tuple[int, int, int], band: tuple[float, float, float, float], channels: tuple[int, ...]
+    ) -> None:
+        super().__init__()
+        self.box = fovea_box(image_shape[1], image_shape[2], band)
+        top, bottom, left, right = self.box
+        if bottom <= top or right <= left:
+            raise ValueError(
+                f"--policy.fovea={list(band)} holds no pixel of a {image_shape[1]}x{image_shape[2]} frame: widen it"
+            )
+        self.cnn = SmallCNN(channels)
+
+    def forward(self, image: torch.Tensor) -> torch.Tensor:
+        top, bottom, left, right = self.box
+        return self.cnn(channels_last(image[..., top:bottom, left:right])).flatten(1)
 
 
 class ResNet50Res4(nn.Module):

@@ -1,8 +1,9 @@
 """The networks of InfoGAIL (Li, Song, Ermon 2017), written once for every policy type.
 
-- `Trunk`: visual features -> two 3x3 conv layers (256 channels in InfoGAIL; `trunk_channels`, 32 by
-  default on a CPU) (LeakyReLU) -> flatten, concatenated with the auxiliary vector and the latent code -> MLP. The policy and the value baseline are each a
-  trunk with their own head.
+- `Trunk`: visual features [downsampled to `view_size`] -> two 3x3 conv layers (256 channels in
+  InfoGAIL; `trunk_channels`, 32 by default on a CPU) (LeakyReLU) -> flatten, concatenated with an
+  optional fovea's features (encoders.py), the auxiliary vector and the latent code -> MLP. The policy
+  and the value baseline are each a trunk with their own head.
 - `SquashedHead`: steer through tanh, accel and brake through sigmoid.
 - `CriticTrunk`: the WGAN critic's network D(image, aux, action) on a small downsampled image (the
   official code feeds D 50x50; `downsample`); the posterior Q(c | image, aux, action[, c_prev]) is the same network
@@ -72,20 +73,33 @@ class Trunk(nn.Module):
         channels: int,
         hidden_dims: tuple[int, ...],
         out_dim: int,
+        view_size: tuple[int, int] | None = None,
+        fovea: nn.Module | None = None,
     ) -> None:
+        """`view_size`: the encoder sees the frame downsampled to it (None: as given). `fovea`: a module
+        that reads the frame as given and returns flat features, joined to the encoder's."""
         super().__init__()
         self.encoder = encoder if encoder is not None else nn.Identity()
-        in_channels = output_shape(self.encoder, feature_shape)[0]
+        self.view_size = tuple(view_size) if view_size else None
+        self.fovea = fovea
+        view_shape = (feature_shape[0], *self.view_size) if self.view_size else feature_shape
+        in_channels = output_shape(self.encoder, view_shape)[0]
         self.convs = nn.Sequential(
             nn.Conv2d(in_channels, channels, 3, padding=1), nn.LeakyReLU(LEAKY_SLOPE),
             nn.Conv2d(channels, channels, 3, padding=1), nn.LeakyReLU(LEAKY_SLOPE),
         )  # fmt: skip
-        flat = _flat_size(nn.Sequential(self.encoder, self.convs), feature_shape)
+        flat = _flat_size(nn.Sequential(self.encoder, self.convs), view_shape)
+        flat += _flat_size(fovea, feature_shape) if fovea is not None else 0
         self.mlp = MLP(flat + aux_dim + latent_dim, hidden_dims, out_dim)
 
     def forward(self, features: torch.Tensor, aux: torch.Tensor, latent: torch.Tensor | None) -> torch.Tensor:
-        x = self.convs(self.encoder(channels_last(features))).flatten(1)
-        parts = [x, aux] if latent is None else [x, aux, latent.to(x.dtype)]
+        view = downsample(features, self.view_size) if self.view_size else features
+        parts = [self.convs(self.encoder(channels_last(view))).flatten(1)]
+        if self.fovea is not None:
+            parts.append(self.fovea(features))
+        parts.append(aux)
+        if latent is not None:
+            parts.append(latent.to(aux.dtype))
         return self.mlp(torch.cat(parts, dim=1))
 
 
