@@ -204,3 +204,41 @@ def test_perturbed_recording_drives_noisy_steering_and_stores_the_intended_actio
     assert 0.02 < offset.std() < 0.08 and abs(offset.mean()) < 0.03  # the noise, around the intended action
     np.testing.assert_allclose(state[1:, AUX_NAMES.index("accel_t-1")], action[:-1, 1], atol=1e-6)  # accel as is
     assert main([*args[:-2], "--perturb-steer", "2", "--root", str(tmp_path / "x")]) == 2  # out of range: refused
+
+
+def test_exact_video_decodes_to_the_rendered_pixels(tmp_path):
+    """--video exact: every stored frame decodes, with both of LeRobot's video backends, to the very pixels
+    the env rendered (replayed from the stored actions); compact is a few levels off; the mode is written
+    down, a resume keeps it, and an unknown one is refused."""
+    import numpy as np
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from torcs_lerobot.envs.torcs_env import TorcsEnv
+    from torcs_lerobot.tasks import make_scenario
+    from torcs_recording.cli import main
+    from torcs_recording.store import read_episode_sidecar, read_recording_info
+
+    args = ["--task", "pass_left", "--episodes", "1", "--image-size", "32x48"]
+    errors = {}
+    for video in ("exact", "compact"):
+        root = tmp_path / video
+        assert main([*args, "--video", video, "--root", str(root), "--repo-id", f"local/{video}"]) == 0
+        assert read_recording_info(root)["video"] == video
+        (episode,) = read_episode_sidecar(root)
+        env = TorcsEnv(task="pass_left", image_size=(32, 48), control_steps_per_step=5)
+        env.reset(seed=episode["seed"], options={"scenario": make_scenario("pass_left", episode["seed"])})
+        for backend in ("pyav", "torchcodec"):
+            dataset = LeRobotDataset(f"local/{video}", root=root, video_backend=backend)
+            rendered, decoded = [], []
+            env.reset(seed=episode["seed"], options={"scenario": make_scenario("pass_left", episode["seed"])})
+            for index in range(len(dataset)):
+                item = dataset[index]
+                rendered.append(env.render().astype(int))
+                decoded.append((item["observation.image"] * 255).round().permute(1, 2, 0).numpy().astype(int))
+                env.step(item["action"].numpy())
+            errors[video, backend] = np.abs(np.stack(rendered) - np.stack(decoded))
+    for backend in ("pyav", "torchcodec"):
+        assert errors["exact", backend].max() == 0
+        assert errors["compact", backend].mean() > 0.5
+    assert main([*args, "--video", "exact", "--resume", "--root", str(tmp_path / "compact")]) == 2
+    assert main([*args, "--video", "raw", "--root", str(tmp_path / "x")]) == 2

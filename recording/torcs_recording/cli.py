@@ -30,9 +30,9 @@ from torcs_recording.errors import RecordError
 # -> option. Left out with --resume, they are the dataset's; given, they must match it.
 RESUME_SETTINGS = {"task": "--task", "backend": "--backend", "expert": "--expert", "camera": "--camera",
                    "frames": "--frames", "fps": "--fps", "image_size": "--image-size",
-                   "perturb_steer": "--perturb-steer"}  # fmt: skip
+                   "perturb_steer": "--perturb-steer", "video": "--video"}  # fmt: skip
 DEFAULTS = {"backend": "embedded", "expert": "scripted", "camera": "ours", "image_size": "110x200",
-            "perturb_steer": 0.0}  # fmt: skip
+            "perturb_steer": 0.0, "video": "compact"}  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,6 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="STD",
         help="drive with Gaussian noise of this std on the expert's steering, storing the action it "
         "intended (DART, Laskey et al. 2017: demonstrations of recovering from drift; default 0)",
+    )
+    parser.add_argument(
+        "--video",
+        help="how the camera is stored: compact (default; 4:2:0 h264, a few levels off the rendered pixels) or "
+        "exact (lossless h264, the pixels as rendered, about 4x the bytes: what an adversarial critic should "
+        "compare with the env's frames)",
     )
     parser.add_argument("--resume", action="store_true", help="add to the dataset at --root (repairs it first)")
     parser.add_argument("--push", action="store_true", help="push the dataset when done (see --mirror/--git-url)")
@@ -96,10 +102,10 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
     from torcs_lerobot.driving import control_steps_per_frame
     from torcs_lerobot.envs.backends import BACKENDS
     from torcs_lerobot.experts import EXPERT_KINDS
-    from torcs_recording.schema import parse_image_size
+    from torcs_recording.schema import VIDEO_MODES, parse_image_size
     from torcs_recording.store import has_dataset, read_recording_info
 
-    choice_lists = {"backend": BACKENDS, "expert": EXPERT_KINDS}
+    choice_lists = {"backend": BACKENDS, "expert": EXPERT_KINDS, "video": tuple(VIDEO_MODES)}
     if args.camera is not None:
         from torcs_lerobot.envs.torcs_env import CAMERAS
 
@@ -127,9 +133,9 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         "fps": args.spec.fps,
     }
     for key, option in RESUME_SETTINGS.items():
-        # (a dataset recorded before --camera or --perturb-steer existed was recorded with our camera and
-        # without perturbation; other settings it lacks are not checked)
-        legacy = {"camera": "ours", "perturb_steer": 0.0}.get(key) if recorded else None
+        # (a dataset recorded before --camera, --perturb-steer or --video existed was recorded with our
+        # camera, without perturbation and compact; other settings it lacks are not checked)
+        legacy = {"camera": "ours", "perturb_steer": 0.0, "video": "compact"}.get(key) if recorded else None
         given, before = getattr(args, key), recorded.get(key, legacy)
         if key == "image_size" and before is not None:
             before = tuple(before)
@@ -374,7 +380,7 @@ def recording_settings(args: argparse.Namespace) -> dict:
         "task": args.task, "task_text": args.spec.description, "label_names": list(args.spec.labels),
         "fps": args.fps, "frames": args.frames,
         "image_size": list(args.image_size), "backend": args.backend, "expert": args.expert, "camera": args.camera,
-        "perturb_steer": args.perturb_steer,
+        "perturb_steer": args.perturb_steer, "video": args.video,
         "track": args.spec.track, "control_steps_per_frame": control_steps_per_frame(args.fps), "codec": VIDEO_CODEC,
         "discarded": [],
     }  # fmt: skip

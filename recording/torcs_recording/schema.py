@@ -33,7 +33,20 @@ DEFAULT_IMAGE_SIZE = (110, 200)  # height, width
 # h264 decodes with both pyav and torchcodec (system FFmpeg), and x264 "ultrafast" is the quickest
 # software encoder; g=2 keeps random access cheap for training, as LeRobot's defaults do.
 VIDEO_CODEC = "h264"
-VIDEO_OPTIONS = {"pix_fmt": "yuv420p", "g": 2, "crf": 23, "preset": "ultrafast"}
+# How the camera is stored (`torcs-record --video`):
+# - "compact": 4:2:0 chroma at crf 23, the smallest files. Decoded frames are 2-3 of 255 off the rendered
+#   ones on average, 6.6-7.9 in the band around the horizon where distant cars are (99th percentile 64-71).
+# - "exact": 4:4:4 chroma, 10 bits, qp 0 (lossless): a rendered frame decodes to the same 8-bit pixels with
+#   pyav and torchcodec, in about 4x the bytes, at 2-3 ms a 110x200 frame to encode. An adversarial
+#   critic fed decoded expert frames and raw rollout frames tells the two apart by the codec alone
+#   (held out, 100 % after 500 steps on "compact" frames; docs/recording.md), so its reward says nothing
+#   about the driving; with "exact" there is nothing but the driving to tell apart. (8-bit 4:4:4 at
+#   crf 0 is 1 level off after the colour conversion, and the critic learnt that too.)
+VIDEO_MODES = {
+    "compact": {"pix_fmt": "yuv420p", "g": 2, "crf": 23, "preset": "ultrafast"},
+    "exact": {"pix_fmt": "yuv444p10le", "g": 2, "crf": None, "preset": "ultrafast", "extra_options": {"qp": 0}},
+}
+DEFAULT_VIDEO = "compact"
 
 
 def parse_image_size(text: str) -> tuple[int, int]:
@@ -68,13 +81,13 @@ def dataset_features(
     }
 
 
-def video_encoder():
-    """The named codec (never "auto": on a CPU machine it picks h264_nvenc and fails)."""
+def video_encoder(video: str = DEFAULT_VIDEO):
+    """The named codec (never "auto": on a CPU machine it picks h264_nvenc and fails) in VIDEO_MODES[video]."""
     import av
     from lerobot.configs.video import RGBEncoderConfig
 
     av.logging.set_libav_level(av.logging.ERROR)  # x264 prints its settings for every episode otherwise
-    return RGBEncoderConfig(vcodec=VIDEO_CODEC, **VIDEO_OPTIONS)
+    return RGBEncoderConfig(vcodec=VIDEO_CODEC, **VIDEO_MODES[video])
 
 
 @dataclass

@@ -135,11 +135,20 @@ class EpisodeStore:
     (its staging files are deleted in the background; `close()` waits for that)."""
 
     def __init__(
-        self, root: str | Path, repo_id: str, fps: int, features: dict, repairs: list[str] | None = None
+        self,
+        root: str | Path,
+        repo_id: str,
+        fps: int,
+        features: dict,
+        repairs: list[str] | None = None,
+        video: str | None = None,
     ) -> None:
+        from torcs_recording.schema import DEFAULT_VIDEO
+
         self.root = Path(root)
         self.repo_id = repo_id
         self.fps = fps
+        self.video = video or DEFAULT_VIDEO  # schema.VIDEO_MODES: how the camera is stored
         self.features = {key: feature for key, feature in features.items() if key not in LEROBOT_COLUMNS}
         self.repairs = repairs or []  # what opening had to mend, for the user to read
         self._dataset = None  # LeRobot's dataset of the episode in progress, in STAGING
@@ -150,7 +159,7 @@ class EpisodeStore:
         root = Path(root)
         shutil.rmtree(root / STAGING, ignore_errors=True)
         write_recording_info(root, recording)
-        return cls(root, repo_id, fps, features)
+        return cls(root, repo_id, fps, features, video=recording.get("video"))
 
     @classmethod
     def open(cls, root: str | Path, repo_id: str) -> EpisodeStore:
@@ -159,7 +168,7 @@ class EpisodeStore:
 
         repairs = repair(root)
         info = load_info(Path(root))
-        return cls(root, repo_id, info.fps, info.features, repairs)
+        return cls(root, repo_id, info.fps, info.features, repairs, video=read_recording_info(root).get("video"))
 
     @property
     def num_episodes(self) -> int:
@@ -177,7 +186,7 @@ class EpisodeStore:
                 self.fps,
                 self.features,
                 root=self.root / STAGING / EPISODE,
-                rgb_encoder=video_encoder(),
+                rgb_encoder=video_encoder(self.video),
                 streaming_encoding=True,
                 encoder_queue_maxsize=ENCODER_QUEUE_FRAMES,
             )
