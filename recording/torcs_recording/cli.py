@@ -61,8 +61,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--video",
         help="how the camera is stored: compact (default; 4:2:0 h264, a few levels off the rendered pixels) or "
-        "exact (lossless h264, the pixels as rendered, about 4x the bytes: what an adversarial critic should "
-        "compare with the env's frames)",
+        "exact (lossless h264, the pixels as rendered, 2-3x the bytes: nothing for an adversarial critic to "
+        "tell from the env's frames but the driving)",
     )
     parser.add_argument("--resume", action="store_true", help="add to the dataset at --root (repairs it first)")
     parser.add_argument("--push", action="store_true", help="push the dataset when done (see --mirror/--git-url)")

@@ -37,11 +37,12 @@ VIDEO_CODEC = "h264"
 # - "compact": 4:2:0 chroma at crf 23, the smallest files. Decoded frames are 2-3 of 255 off the rendered
 #   ones on average, 6.6-7.9 in the band around the horizon where distant cars are (99th percentile 64-71).
 # - "exact": 4:4:4 chroma, 10 bits, qp 0 (lossless): a rendered frame decodes to the same 8-bit pixels with
-#   pyav and torchcodec, in about 4x the bytes, at 2-3 ms a 110x200 frame to encode. An adversarial
-#   critic fed decoded expert frames and raw rollout frames tells the two apart by the codec alone
-#   (held out, 100 % after 500 steps on "compact" frames; docs/recording.md), so its reward says nothing
-#   about the driving; with "exact" there is nothing but the driving to tell apart. (8-bit 4:4:4 at
-#   crf 0 is 1 level off after the colour conversion, and the critic learnt that too.)
+#   pyav and torchcodec, in 2-3x the bytes, at 1.6x the encoding time (under 1 ms a 110x200 frame). An
+#   adversarial critic fed decoded expert frames and raw rollout frames learns to tell them apart by the
+#   codec alone (held out: 96 % of the frames after 200 steps, 100 % after 1,000 on "compact" frames;
+#   docs/recording.md), so part of its reward is about the codec, not the driving; with "exact" only the
+#   driving is left to tell apart. (8-bit 4:4:4 at crf 0 is 1 level off after the colour conversion,
+#   and the critic learnt that too.)
 VIDEO_MODES = {
     "compact": {"pix_fmt": "yuv420p", "g": 2, "crf": 23, "preset": "ultrafast"},
     "exact": {"pix_fmt": "yuv444p10le", "g": 2, "crf": None, "preset": "ultrafast", "extra_options": {"qp": 0}},
