@@ -147,31 +147,42 @@ def exact_copy(dataset: Path) -> Path:
     return root
 
 
+def expert_frames(root: Path) -> dict[str, torch.Tensor]:
+    """One frame in 3 of the dataset at `root`, as the loader gives them (before any preprocessor)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    dataset = LeRobotDataset(f"local/{root.name}", root=root, video_backend="pyav")
+    items = [dataset[i] for i in range(0, len(dataset), 3)]
+    keys = ("observation.image", "observation.state", "observation.sensors", "action")
+    return {key: torch.stack([item[key] for item in items]) for key in keys}
+
+
 def trained_critics(runs: list[Path]) -> dict:
     """Each run's critic on the same expert frames decoded compact and exact, at checkpoints 1, 10, last."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot.policies.factory import get_policy_class
     from lerobot.processor import PolicyProcessorPipeline
+    from lerobot.utils.import_utils import register_third_party_plugins
 
-    result = {}
+    register_third_party_plugins()  # the torcs policy types, for get_policy_class
+    result, decoded = {}, {}  # decoded: root -> its frames, shared by every checkpoint and run that reads it
     for run in runs:
         rows = [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines()]
         config = json.loads((run / "checkpoints" / "last" / "pretrained_model" / "train_config.json").read_text())
         datasets = [Path(root) for root in config["dataset"]["root"].split(",")]
-        copies = [exact_copy(root) for root in datasets]
+        roots = {"compact": datasets, "exact": [exact_copy(root) for root in datasets]}
+        for root in datasets + roots["exact"]:
+            if root not in decoded:
+                decoded[root] = expert_frames(root)
         for checkpoint in ("000001", "000010", "last"):
             path = run / "checkpoints" / checkpoint / "pretrained_model"
             policy_type = json.loads((path / "config.json").read_text())["type"]
             policy = get_policy_class(policy_type).from_pretrained(path).eval()
             preprocessor = PolicyProcessorPipeline.from_pretrained(path, config_filename="policy_preprocessor.json")
             scores = {}
-            for name, roots in (("compact", datasets), ("exact", copies)):
+            for name, video_roots in roots.items():
                 values = []
-                for root in roots:
-                    dataset = LeRobotDataset(f"local/{root.name}", root=root, video_backend="pyav")
-                    items = [dataset[i] for i in range(0, len(dataset), 3)]
-                    keys = ("observation.image", "observation.state", "observation.sensors", "action")
-                    batch = preprocessor({key: torch.stack([item[key] for item in items]) for key in keys})
+                for root in video_roots:
+                    batch = preprocessor(dict(decoded[root]))
                     with torch.no_grad():
                         values.append(policy.critic_score(batch, batch["action"]).numpy())
                 scores[name] = np.concatenate(values)

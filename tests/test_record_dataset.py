@@ -226,7 +226,6 @@ def test_exact_video_decodes_to_the_rendered_pixels(tmp_path):
         assert read_recording_info(root)["video"] == video
         (episode,) = read_episode_sidecar(root)
         env = TorcsEnv(task="pass_left", image_size=(32, 48), control_steps_per_step=5)
-        env.reset(seed=episode["seed"], options={"scenario": make_scenario("pass_left", episode["seed"])})
         for backend in ("pyav", "torchcodec"):
             dataset = LeRobotDataset(f"local/{video}", root=root, video_backend=backend)
             rendered, decoded = [], []
