@@ -29,6 +29,7 @@ from pathlib import Path
 import av
 import numpy as np
 import torch
+from gymnasium.wrappers import RenderCollection
 
 from torcs_lerobot.experts import drive_episode, frame_env, make_expert
 from torcs_lerobot.tasks import make_scenario
@@ -69,32 +70,15 @@ def round_trip(frames: np.ndarray, options: dict[str, str]) -> np.ndarray:
 
 
 def expert_renders(seeds: range, frames: int = 200) -> list[np.ndarray]:
-    """The camera of the scripted traffic expert's drive on each seed."""
-    env = frame_env("traffic", observe_image=True, image_size=SIZE, episode_steps=frames)
+    """The camera of the scripted traffic expert's drive on each seed (gymnasium's RenderCollection keeps
+    each frame the env renders: drive_episode reads only info["state"])."""
+    env = RenderCollection(frame_env("traffic", render_mode="rgb_array", image_size=SIZE, episode_steps=frames))
     drives = []
     for seed in seeds:
-        camera = CameraKeeper(env)
-        drive_episode(make_expert("scripted", "traffic"), camera, make_scenario("traffic", seed), frames, seed)
-        drives.append(np.stack(camera.images))
+        drive_episode(make_expert("scripted", "traffic"), env, make_scenario("traffic", seed), frames, seed)
+        drives.append(np.stack(env.render()))
     env.close()
     return drives
-
-
-class CameraKeeper:
-    """`env`, keeping each observation's camera frame (drive_episode reads only info["state"])."""
-
-    def __init__(self, env) -> None:
-        self.env, self.images = env, []
-
-    def reset(self, **kwargs):
-        observation, info = self.env.reset(**kwargs)
-        self.images.append(observation["pixels"])
-        return observation, info
-
-    def step(self, action):
-        observation, *rest = self.env.step(action)
-        self.images.append(observation["pixels"])
-        return (observation, *rest)
 
 
 def labelled(raw_drives: list[np.ndarray], options: dict[str, str]) -> tuple[torch.Tensor, torch.Tensor]:
