@@ -8,12 +8,17 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import torch
 from _policy_fixtures import RECORD_ARGS, pass_datasets, run_console  # noqa: F401
+from lerobot.configs import PreTrainedConfig
+from lerobot.utils.import_utils import register_third_party_plugins
 
 from torcs_lerobot.envs.torcs_env import AUX_NAMES
+from torcs_lerobot.mirror_columns import mirror_names
 from torcs_lerobot.sim.sensors import SCR_VECTOR_NAMES
 from torcs_lerobot.training.expert import load_expert_data
-from torcs_lerobot.training.mirror import mirror_label_map, mirror_names, with_mirrored
+from torcs_lerobot.training.factory import Batcher, build_policy, load_policy
+from torcs_lerobot.training.mirror import mirror_label_map, with_mirrored
 
 SENSORS, STATE = "observation.sensors", "observation.state"
 
@@ -109,3 +114,53 @@ def test_demonstrations_without_column_names_are_refused_with_the_fix(turn_insid
     unnamed = {key: {k: v for k, v in spec.items() if k != "names"} for key, spec in turn_inside.meta.features.items()}
     with pytest.raises(ValueError, match="--dataset.mirror needs the column names of observation.state"):
         with_mirrored(replace(turn_inside, meta=SimpleNamespace(features=unnamed)))
+
+
+def _tiny_infogail(**overrides):
+    register_third_party_plugins()
+    return PreTrainedConfig.get_choice_class("infogail")(
+        device="cpu", push_to_hub=False, cnn_channels=(4, 4, 4, 4), trunk_channels=4, hidden_dims=(16,),
+        critic_channels=(4, 4), critic_image_size=(16, 16), critic_hidden_dims=(8,), latent_dim=2, **overrides,
+    )  # fmt: skip
+
+
+def test_a_mirror_symmetric_policy_drives_each_mirror_image_as_the_mirror_of_its_drive(turn_inside, tmp_path):
+    torch.manual_seed(0)
+    sensors = ("angle", "trackPos", *(f"track_{i}" for i in range(19)))
+    config = _tiny_infogail(mirror_symmetric=True, state_sensors=sensors, previous_actions=False)
+    policy, preprocessor, postprocessor = build_policy(config, turn_inside.meta, turn_inside.stats, None)
+    with torch.no_grad():  # untrained weights that steer: the actor's last layer starts near zero
+        for parameter in policy.actor.parameters():
+            parameter.normal_(0.0, 0.3)
+    batch_of = Batcher(preprocessor, torch.device("cpu"))
+    both, n = with_mirrored(turn_inside), len(turn_inside)
+    frames = np.arange(0, n, 7)
+    seen = batch_of({key: value[frames] for key, value in both.observations.items()})
+    mirror = batch_of({key: value[frames + n] for key, value in both.observations.items()})
+    reflect = torch.tensor([-1.0, 1.0, 1.0])
+    with torch.no_grad():
+        for code in (0, 1):
+            latent = torch.eye(2)[[code] * len(frames)]
+            action = policy.mean_action(seen, latent)
+            assert action[:, 0].abs().max() > 0.05  # it steers, so the check below can fail
+            assert torch.allclose(policy.mean_action(mirror, latent), action * reflect, atol=1e-5)
+        # the actor alone is not symmetric: the average is what makes it so
+        policy.config.mirror_symmetric = False
+        assert not torch.allclose(policy.mean_action(mirror, latent), policy.mean_action(seen, latent) * reflect)
+        policy.config.mirror_symmetric = True
+        # the mirror map is saved with the weights
+        policy.save_pretrained(tmp_path)
+        preprocessor.save_pretrained(tmp_path)
+        postprocessor.save_pretrained(tmp_path)
+        loaded, loaded_preprocessor, _ = load_policy(tmp_path)
+        loaded_batch = Batcher(loaded_preprocessor, torch.device("cpu"))(
+            {key: value[frames + n] for key, value in both.observations.items()}
+        )
+        assert torch.allclose(loaded.mean_action(loaded_batch, latent), policy.mean_action(mirror, latent))
+
+
+def test_mirror_symmetry_is_refused_where_a_mirror_image_is_not_defined():
+    with pytest.raises(ValueError, match="give all of track_0..track_18 or none"):
+        _tiny_infogail(mirror_symmetric=True, state_sensors=("track_0", "track_1"))
+    with pytest.raises(ValueError, match="works with --policy.encoder=cnn"):
+        _tiny_infogail(mirror_symmetric=True, encoder="resnet50", encoder_weights=None)

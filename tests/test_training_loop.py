@@ -231,6 +231,14 @@ def test_bad_input_is_one_clear_line(tmp_path):
     assert "is not a LeRobot dataset" in start_up_error("torcs-train", *args, f"--dataset.root={tmp_path}")
     ddpg = ("--policy.type=ddpg", *args[1:], "--dataset.mirror=true")
     assert "--dataset.mirror: DDPG learns from the env" in start_up_error("torcs-train", *ddpg)
+    sided = (
+        *args,
+        f"--dataset.root={tmp_path}",
+        "--policy.latent_dim=2",
+        "--policy.mirror_symmetric=true",
+        "--env.task=pass",
+    )
+    assert "--policy.mirror_symmetric with codes on --env.task=pass" in start_up_error("torcs-train", *sided)
 
 
 @pytest.mark.parametrize(

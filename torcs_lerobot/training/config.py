@@ -17,7 +17,7 @@ from pathlib import Path
 from lerobot.configs.policies import PreTrainedConfig
 
 from torcs_lerobot.cluster.runtime import check_ray_installed
-from torcs_lerobot.tasks import check_task
+from torcs_lerobot.tasks import check_task, family_of
 from torcs_lerobot.training.expert import check_demonstrations
 from torcs_lerobot.training.reward import RewardConfig
 from torcs_lerobot.training.rollout import VECTORIZATIONS
@@ -216,6 +216,13 @@ class TorcsTrainConfig:
                     f"--env.ray_workers={self.env.ray_workers} and --env.ray_cpus_per_worker="
                     f"{self.env.ray_cpus_per_worker}: give 1 or more workers and a positive CPU share"
                 )
+        symmetric = getattr(self.policy, "mirror_symmetric", False) and getattr(self.policy, "latent_dim", 0) > 0
+        if symmetric and family_of(self.env.task) not in ("turn", "lap"):
+            raise ValueError(
+                f"--policy.mirror_symmetric with codes on --env.task={self.env.task}: a code must mean the same in "
+                "the mirror (a corner's inside lane), and this task's codes may name a side, which a mirror-"
+                "averaged policy would drive as the average of both; use it on turn, or without codes"
+            )
         if self.dataset.mirror and self.policy.type == "ddpg":
             raise ValueError("--dataset.mirror: DDPG learns from the env, not from the demonstrations; leave it off")
         if self.dataset.root:  # DDPG reads no frames: its camera size is free

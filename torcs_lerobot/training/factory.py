@@ -18,6 +18,8 @@ def build_policy(policy_cfg, ds_meta, dataset_stats: dict, checkpoint: Path | No
         policy_cfg.pretrained_path = str(checkpoint / PRETRAINED_MODEL_DIR)
     policy = make_policy(policy_cfg, ds_meta=ds_meta)
     pretrained = policy_cfg.pretrained_path if checkpoint is not None else None
+    if pretrained is None and getattr(policy_cfg, "mirror_symmetric", False):
+        policy.set_mirror_stats(dataset_stats)  # the stats the preprocessor below normalises with
     preprocessor, postprocessor = make_pre_post_processors(
         policy_cfg, pretrained_path=pretrained, dataset_stats=None if pretrained else dataset_stats
     )

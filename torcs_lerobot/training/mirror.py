@@ -7,11 +7,9 @@ mission's 10 demonstrations per setting without recording more. Each mirrored fr
 ego would have seen and done in the mirrored drive:
 
 - the camera flipped left to right;
-- the SCR variables that carry a side negated (angle, trackPos, speedY, the steering in the action
-  and the action history), the ray-like ones reversed (track range finders, focus rays, the 36
-  opponent sectors: sector i looks where sector 35 - i looked), the wheels of each axle swapped, every
-  other column kept (speedX, rpm, gear, ...: torcs-record's names; a foreign dataset's own side-carrying
-  column would be kept too, so mirror only what torcs-record wrote);
+- the SCR, state and action columns mirrored as torcs_lerobot.mirror_columns says (the side-carrying
+  ones negated, the rays and opponent sectors reversed; torcs-record's names, so mirror only what
+  torcs-record wrote);
 - the evaluation-only label moved to its mirror meaning ("pass_left" <-> "pass_right"; a corner's
   inside lane stays the inside lane), read from the datasets' own label names.
 
@@ -25,31 +23,12 @@ from dataclasses import replace
 
 import numpy as np
 
+from torcs_lerobot.mirror_columns import mirror_names
 from torcs_lerobot.training.buffer import IMAGE_KEY
 from torcs_lerobot.training.expert import LABEL_KEY, ExpertData
 
-NEGATED = {"angle", "trackPos", "speedY", "steer", "steer_t-1", "steer_t-2"}
-REVERSED = ("track", "focus", "opponents")  # vector fields whose element i mirrors to element size-1-i
-AXLE_SWAP = {f"wheelSpinVel_{i}": f"wheelSpinVel_{i ^ 1}" for i in range(4)}  # FR <-> FL, RR <-> RL
 SIDES = {"left": "right", "right": "left"}
 SIDE_WORD = re.compile(r"(?<![a-z])(left|right)(?![a-z])")  # as a word of its own: "pass_left", "left lane"
-
-
-def mirror_names(names: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """(source column, sign) per column of a vector with these `names`, so that
-    mirrored = vector[:, source] * sign."""
-    position = {name: i for i, name in enumerate(names)}
-    sizes = {field: sum(name.startswith(f"{field}_") for name in names) for field in REVERSED}
-    source, sign = [], []
-    for name in names:
-        field, _, index = name.rpartition("_")
-        if field in REVERSED and index.isdigit():
-            partner = f"{field}_{sizes[field] - 1 - int(index)}"
-        else:
-            partner = AXLE_SWAP.get(name, name)
-        source.append(position[partner])
-        sign.append(-1.0 if name in NEGATED else 1.0)
-    return np.asarray(source), np.asarray(sign, dtype=np.float32)
 
 
 def mirror_label_map(label_names: dict[str, str]) -> dict[int, int]:

@@ -22,6 +22,7 @@ from lerobot_policy_torcs.common.config import (
 )
 from lerobot_policy_torcs.common.encoders import Fovea, SmallCNN, make_frozen_encoder
 from lerobot_policy_torcs.common.networks import SquashedHead, Trunk, init_small_, output_shape
+from lerobot_policy_torcs.common.symmetry import ACTION_MIRROR_SIGN, state_mirror_map
 
 HUB_KWARGS = ("force_download", "resume_download", "proxies", "token", "cache_dir", "local_files_only", "revision")
 
@@ -50,11 +51,23 @@ class LatentActorMixin:
     config: VisualPolicyConfig
     current_latent: Tensor | None
 
-    def _build_actor(self) -> None:
+    def _build_actor(self, dataset_stats: dict | None = None) -> None:
         self.frozen_encoder = make_frozen_encoder(self.config)
         self.actor = make_trunk(self.config, self.frozen_encoder, ACTION_DIM)
         self.squash = SquashedHead()
         self.current_latent = None
+        if self.config.mirror_symmetric:
+            weight, bias = state_mirror_map(self.config, dataset_stats)
+            self.register_buffer("mirror_weight", weight)
+            self.register_buffer("mirror_bias", bias)
+            self.register_buffer("action_mirror_sign", torch.tensor(ACTION_MIRROR_SIGN), persistent=False)
+
+    def set_mirror_stats(self, stats: dict) -> None:
+        """Rebuild the mirror map from the statistics the preprocessor normalises with (the online loop's
+        are aggregated over several datasets; the constructor only sees the first one's)."""
+        weight, bias = state_mirror_map(self.config, stats)
+        self.mirror_weight.copy_(weight)
+        self.mirror_bias.copy_(bias)
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path, *, config: VisualPolicyConfig | None = None, **kwargs):
@@ -79,9 +92,26 @@ class LatentActorMixin:
             return batch[FEATURES_KEY]
         return self.frozen_encoder(batch[IMAGE_KEY])
 
-    def mean_action(self, batch: dict[str, Tensor], latent: Tensor | None) -> Tensor:
-        """(B,3): steer in [-1,1] (tanh), accel and brake in [0,1] (sigmoid)."""
+    def network_action(self, batch: dict[str, Tensor], latent: Tensor | None) -> Tensor:
+        """(B,3) the actor network's own output: steer in [-1,1] (tanh), accel and brake in [0,1] (sigmoid)."""
         return self.squash(self.actor(self.visual_input(batch), batch[STATE_KEY], latent))
+
+    def mean_action(self, batch: dict[str, Tensor], latent: Tensor | None) -> Tensor:
+        """(B,3) the policy's mean action: the network's, or with `mirror_symmetric` its average with the
+        mirrored-back action on the mirror image (common/symmetry.py)."""
+        if not self.config.mirror_symmetric:
+            return self.network_action(batch, latent)
+        visual, state = self.visual_input(batch), batch[STATE_KEY]
+        mirrored_state = state @ self.mirror_weight.T + self.mirror_bias
+        both = self.squash(
+            self.actor(
+                torch.cat([visual, visual.flip(-1)]),
+                torch.cat([state, mirrored_state]),
+                None if latent is None else latent.repeat(2, 1),
+            )
+        )
+        action, of_mirror = both.chunk(2)
+        return (action + of_mirror * self.action_mirror_sign) / 2
 
     # -- latent code ----------------------------------------------------------------------------
     def sample_latent(self, batch_size: int) -> Tensor | None:
@@ -118,9 +148,15 @@ class LatentActorMixin:
         return mse, {"mse": float(mse.detach())}
 
     def imitation_error(self, batch: dict[str, Tensor], latent: Tensor | None) -> Tensor:
-        """(B,) squared error of the mean action under `latent` against the demonstrated action,
-        summed over the action's dimensions: the BC loss, and how well a code explains a frame."""
-        return (self.mean_action(batch, latent) - batch[ACTION_KEY]).pow(2).sum(dim=1)
+        """(B,) squared error of the network's action under `latent` against the demonstrated action,
+        summed over the action's dimensions: the BC loss, and how well a code explains a frame.
+
+        The network's, not the mirror-averaged mean's: fitted through the average at the turn preset's BC
+        learning rate (1e-3), the accel and brake outputs ran into their sigmoids' saturation within 20-60
+        steps and stayed there; at 1e-4 it stayed 20x higher after 2,000 steps (0.008 against 0.0004) and the codes were
+        not learnt (docs/training.md, "Mirror-symmetric driving"). With `--dataset.mirror` the network is
+        fitted to the demonstrations and their mirror images, so it is near symmetric before the average."""
+        return (self.network_action(batch, latent) - batch[ACTION_KEY]).pow(2).sum(dim=1)
 
     def act(self, batch: dict[str, Tensor], latent: Tensor | None) -> Tensor:
         """The action to drive: the mean (types with exploration noise override this)."""

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from torcs_lerobot.envs.torcs_env import AUX_NAMES
+from torcs_lerobot.mirror_columns import REVERSED
 from torcs_lerobot.sim import SCR_VECTOR_NAMES
 
 IMAGE_KEY = "observation.image"
@@ -124,6 +125,11 @@ class VisualPolicyConfig(TorcsPolicyConfig):
     # SmallCNN reads at full resolution, e.g. [0.35,0.55,0.25,0.75]: the horizon ahead, where a car 45 m
     # away is a few pixels wide (encoders.Fovea says why). None: no fovea.
     fovea: tuple[float, float, float, float] | None = None
+    # true: the mean action is the average of the actor's on what the ego sees and, mirrored back, on its
+    # mirror image (common/symmetry.py), so a left-hand corner and a right-hand one are driven alike by
+    # construction. For tasks whose codes mean the same in the mirror (turn's inside and outside lanes),
+    # not pass or mixed, whose codes name a side. Doubles the actor's forward cost.
+    mirror_symmetric: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -155,6 +161,25 @@ class VisualPolicyConfig(TorcsPolicyConfig):
                 f"bad --policy.state_sensors: {unknown} are not SCR variables; choose from "
                 f"{', '.join(SCR_VECTOR_NAMES)}"
             )
+        if self.mirror_symmetric:
+            self._check_mirrorable()
+
+    def _check_mirrorable(self) -> None:
+        """A frozen encoder's features cannot be flipped, and a ray vector's mirror needs all its rays."""
+        if self.encoder != "cnn":
+            raise ValueError(
+                f"--policy.mirror_symmetric works with --policy.encoder=cnn (got {self.encoder!r}): a frozen "
+                "encoder's cached features have no mirror image"
+            )
+        for field_name in REVERSED:
+            chosen = [name for name in self.state_sensors if name.startswith(f"{field_name}_")]
+            every = [name for name in SCR_VECTOR_NAMES if name.startswith(f"{field_name}_")]
+            if chosen and sorted(chosen) != sorted(every):
+                raise ValueError(
+                    f"--policy.mirror_symmetric: --policy.state_sensors has {len(chosen)} of the {len(every)} "
+                    f"{field_name}_* rays, and a ray's mirror is its opposite ray: give all of "
+                    f"{every[0]}..{every[-1]} or none"
+                )
 
     def input_keys(self) -> tuple[str, ...]:
         return (*super().input_keys(), SENSORS_KEY) if self.state_sensors else super().input_keys()

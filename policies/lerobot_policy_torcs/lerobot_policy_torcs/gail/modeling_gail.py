@@ -44,7 +44,7 @@ class GAILPolicy(LatentActorMixin, PreTrainedPolicy):
     def __init__(self, config: AdversarialConfig, dataset_stats=None, dataset_meta=None, **kwargs) -> None:
         super().__init__(config)
         config.validate_features()
-        self._build_actor()
+        self._build_actor(dataset_stats)
         log_std = torch.full((ACTION_DIM,), float(config.log_std_init))
         if config.brake_log_std_init is not None:
             log_std[BRAKE] = float(config.brake_log_std_init)

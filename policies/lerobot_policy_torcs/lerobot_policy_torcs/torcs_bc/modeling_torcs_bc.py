@@ -17,4 +17,4 @@ class TorcsBCPolicy(LatentActorMixin, PreTrainedPolicy):
     def __init__(self, config: TorcsBCConfig, dataset_stats=None, dataset_meta=None, **kwargs) -> None:
         super().__init__(config)
         config.validate_features()
-        self._build_actor()
+        self._build_actor(dataset_stats)
