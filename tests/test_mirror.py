@@ -13,8 +13,8 @@ from _policy_fixtures import RECORD_ARGS, pass_datasets, run_console  # noqa: F4
 from lerobot.configs import PreTrainedConfig
 from lerobot.utils.import_utils import register_third_party_plugins
 
+from torcs_lerobot.envs.mirror_columns import mirror_names
 from torcs_lerobot.envs.torcs_env import AUX_NAMES
-from torcs_lerobot.mirror_columns import mirror_names
 from torcs_lerobot.sim.sensors import SCR_VECTOR_NAMES
 from torcs_lerobot.training.expert import load_expert_data
 from torcs_lerobot.training.factory import Batcher, build_policy, load_policy

@@ -7,7 +7,7 @@ mission's 10 demonstrations per setting without recording more. Each mirrored fr
 ego would have seen and done in the mirrored drive:
 
 - the camera flipped left to right;
-- the SCR, state and action columns mirrored as torcs_lerobot.mirror_columns says (the side-carrying
+- the SCR, state and action columns mirrored as torcs_lerobot.envs.mirror_columns says (the side-carrying
   ones negated, the rays and opponent sectors reversed; torcs-record's names, so mirror only what
   torcs-record wrote);
 - the evaluation-only label moved to its mirror meaning ("pass_left" <-> "pass_right"; a corner's
@@ -23,7 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from torcs_lerobot.mirror_columns import mirror_names
+from torcs_lerobot.envs.mirror_columns import mirror_names
 from torcs_lerobot.training.buffer import IMAGE_KEY
 from torcs_lerobot.training.expert import LABEL_KEY, ExpertData
 

@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
+from torcs_lerobot.envs.mirror_columns import REVERSED
 from torcs_lerobot.envs.torcs_env import AUX_NAMES
-from torcs_lerobot.mirror_columns import REVERSED
 from torcs_lerobot.sim import SCR_VECTOR_NAMES
 
 IMAGE_KEY = "observation.image"

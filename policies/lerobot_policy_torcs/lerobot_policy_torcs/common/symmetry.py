@@ -9,7 +9,7 @@ centre line in 7 of 100 right-hand ones. With
 
 where M reflects what the ego sees and does about the track's centre line (the camera flipped left
 to right, the side-carrying state columns negated, the range finders reversed: the same columns as
-`--dataset.mirror`, torcs_lerobot.mirror_columns) and f is the actor network, mean(M s) = M mean(s)
+`--dataset.mirror`, torcs_lerobot.envs.mirror_columns) and f is the actor network, mean(M s) = M mean(s)
 holds for every weight setting: symmetrisation over the two-element reflection group, the simplest
 of the equivariant policy networks of van der Pol et al. 2020 ("MDP homomorphic networks"). The
 latent code is kept as it is, so it must mean the same in the mirror: a corner's inside lane, not a
@@ -26,8 +26,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 from torch import Tensor
+from torcs_lerobot.envs.mirror_columns import mirror_names
 from torcs_lerobot.envs.torcs_env import AUX_NAMES
-from torcs_lerobot.mirror_columns import mirror_names
 
 from lerobot_policy_torcs.common.config import SENSORS_KEY, STATE_KEY, VisualPolicyConfig
 from lerobot_policy_torcs.common.processor import MIN_STATE_STD
