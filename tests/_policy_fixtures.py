@@ -16,11 +16,22 @@ from pathlib import Path
 
 import pytest
 from filelock import FileLock
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.utils.import_utils import register_third_party_plugins
 
 BIN = Path(sys.executable).parent
 IMAGE_SIZE = (32, 48)  # height, width: the recorder's smallest useful camera
 RECORD_ARGS = ("--episodes", "2", "--frames", "60", "--image-size", f"{IMAGE_SIZE[0]}x{IMAGE_SIZE[1]}", "--seed", "0")
 MERGED_REPO = "local/torcs_pass"
+
+
+def tiny_infogail_config(**overrides) -> PreTrainedConfig:
+    """An infogail config with networks a few channels wide: the real classes at test size."""
+    register_third_party_plugins()
+    return PreTrainedConfig.get_choice_class("infogail")(
+        device="cpu", push_to_hub=False, cnn_channels=(4, 4, 4, 4), trunk_channels=4, hidden_dims=(16,),
+        critic_channels=(4, 4), critic_image_size=(16, 16), critic_hidden_dims=(8,), **overrides,
+    )  # fmt: skip
 
 
 def run_console(script: str, *args: str, timeout: float = 300, env: dict | None = None) -> subprocess.CompletedProcess:

@@ -9,9 +9,7 @@ import itertools
 import numpy as np
 import pytest
 import torch
-from _policy_fixtures import IMAGE_SIZE, RECORD_ARGS, pass_datasets, run_console  # noqa: F401
-from lerobot.configs.policies import PreTrainedConfig
-from lerobot.utils.import_utils import register_third_party_plugins
+from _policy_fixtures import IMAGE_SIZE, RECORD_ARGS, pass_datasets, run_console, tiny_infogail_config  # noqa: F401
 
 from torcs_lerobot.training.bc_init import bc_batch_rows, first_frame_rows, fit_latent_bc, kmeans_codes
 from torcs_lerobot.training.config import BCInitConfig
@@ -88,12 +86,8 @@ def test_mirrored_kmeans_start_separates_the_turn_lanes(turn_expert):
 
 
 def test_latent_bc_gives_each_episode_one_code_and_uses_the_code(expert):
-    register_third_party_plugins()
     torch.manual_seed(0)
-    config = PreTrainedConfig.get_choice_class("infogail")(
-        device="cpu", push_to_hub=False, cnn_channels=(4, 4, 4, 4), trunk_channels=4, hidden_dims=(16,),
-        critic_channels=(4, 4), critic_image_size=(16, 16), critic_hidden_dims=(8,),
-    )  # fmt: skip
+    config = tiny_infogail_config()
     policy, preprocessor, _ = build_policy(config, expert.meta, expert.stats, None)
     batch_of = Batcher(preprocessor, torch.device("cpu"))
     bc = BCInitConfig(steps=60, batch_size=16, lr=1e-3, em_rounds=2, posterior_steps=5)

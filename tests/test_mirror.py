@@ -9,9 +9,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
-from _policy_fixtures import RECORD_ARGS, pass_datasets, run_console  # noqa: F401
-from lerobot.configs import PreTrainedConfig
-from lerobot.utils.import_utils import register_third_party_plugins
+from _policy_fixtures import RECORD_ARGS, pass_datasets, run_console, tiny_infogail_config  # noqa: F401
 
 from torcs_lerobot.envs.mirror_columns import mirror_names
 from torcs_lerobot.envs.torcs_env import AUX_NAMES
@@ -116,18 +114,10 @@ def test_demonstrations_without_column_names_are_refused_with_the_fix(turn_insid
         with_mirrored(replace(turn_inside, meta=SimpleNamespace(features=unnamed)))
 
 
-def _tiny_infogail(**overrides):
-    register_third_party_plugins()
-    return PreTrainedConfig.get_choice_class("infogail")(
-        device="cpu", push_to_hub=False, cnn_channels=(4, 4, 4, 4), trunk_channels=4, hidden_dims=(16,),
-        critic_channels=(4, 4), critic_image_size=(16, 16), critic_hidden_dims=(8,), latent_dim=2, **overrides,
-    )  # fmt: skip
-
-
 def test_a_mirror_symmetric_policy_drives_each_mirror_image_as_the_mirror_of_its_drive(turn_inside, tmp_path):
     torch.manual_seed(0)
     sensors = ("angle", "trackPos", *(f"track_{i}" for i in range(19)))
-    config = _tiny_infogail(mirror_symmetric=True, state_sensors=sensors, previous_actions=False)
+    config = tiny_infogail_config(latent_dim=2, mirror_symmetric=True, state_sensors=sensors, previous_actions=False)
     policy, preprocessor, postprocessor = build_policy(config, turn_inside.meta, turn_inside.stats, None)
     with torch.no_grad():  # untrained weights that steer: the actor's last layer starts near zero
         for parameter in policy.actor.parameters():
@@ -161,6 +151,6 @@ def test_a_mirror_symmetric_policy_drives_each_mirror_image_as_the_mirror_of_its
 
 def test_mirror_symmetry_is_refused_where_a_mirror_image_is_not_defined():
     with pytest.raises(ValueError, match="give all of track_0..track_18 or none"):
-        _tiny_infogail(mirror_symmetric=True, state_sensors=("track_0", "track_1"))
+        tiny_infogail_config(latent_dim=2, mirror_symmetric=True, state_sensors=("track_0", "track_1"))
     with pytest.raises(ValueError, match="works with --policy.encoder=cnn"):
-        _tiny_infogail(mirror_symmetric=True, encoder="resnet50", encoder_weights=None)
+        tiny_infogail_config(latent_dim=2, mirror_symmetric=True, encoder="resnet50", encoder_weights=None)

@@ -27,25 +27,26 @@ import numpy as np
 import torch
 from torch import Tensor
 from torcs_lerobot.envs.mirror_columns import mirror_names
-from torcs_lerobot.envs.torcs_env import AUX_NAMES
+from torcs_lerobot.envs.torcs_env import ACTION_NAMES, AUX_NAMES
 
 from lerobot_policy_torcs.common.config import SENSORS_KEY, STATE_KEY, VisualPolicyConfig
-from lerobot_policy_torcs.common.processor import MIN_STATE_STD
+from lerobot_policy_torcs.common.processor import floor_state_std
 
-ACTION_MIRROR_SIGN = (-1.0, 1.0, 1.0)  # steer, accel, brake
+ACTION_MIRROR_SIGN = tuple(mirror_names(ACTION_NAMES)[1].tolist())  # steer negated; accel, brake kept
 
 
 def _normalised_stats(config: VisualPolicyConfig, stats: dict | None) -> tuple[np.ndarray, np.ndarray]:
-    """(mean, floored std) of each column of the auxiliary vector the networks read; (0, 1) without stats
-    (a policy about to load its map from a checkpoint)."""
+    """(mean, std) of each column of the auxiliary vector the networks read, std floored as the
+    preprocessor floors it; (0, 1) without stats (a policy about to load its map from a checkpoint)."""
     if stats is None:
         return np.zeros(config.state_dim), np.ones(config.state_dim)
-    parts = [(stats[STATE_KEY], slice(None))]
+    floored = floor_state_std(config, stats)
+    parts = [(floored[STATE_KEY], slice(None))]
     if config.state_sensors:
-        parts.append((stats[SENSORS_KEY], config.sensor_indices))
+        parts.append((floored[SENSORS_KEY], config.sensor_indices))
     mean = np.concatenate([np.asarray(s["mean"], dtype=np.float64).reshape(-1)[i] for s, i in parts])
     std = np.concatenate([np.asarray(s["std"], dtype=np.float64).reshape(-1)[i] for s, i in parts])
-    return mean, np.maximum(std, MIN_STATE_STD)
+    return mean, std
 
 
 def state_mirror_map(config: VisualPolicyConfig, stats: dict | None) -> tuple[Tensor, Tensor]:
