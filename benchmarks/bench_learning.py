@@ -30,6 +30,7 @@ import time
 from pathlib import Path
 
 from torcs_lerobot.training.checkpoint import chosen_checkpoint
+from torcs_lerobot.training.expert import PERTURBATIONS
 from torcs_lerobot.training.presets import available_presets, preset_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,8 +66,10 @@ TRAFFIC_SENSORS = ("trackPos", "angle", *(f"track_{i}" for i in range(19)), *(f"
 BC_TRAFFIC = (*POLICY_NETS, "--steps=6000", f"--policy.optimizer_lr={BC_LR}",
               f"--policy.state_sensors=[{','.join(TRAFFIC_SENSORS)}]")  # fmt: skip
 # lerobot-train runs whose demonstrations are recorded with `torcs-record --perturb-steer` (a dataset
-# of their own); a preset names its own (`dataset.perturb_steer`).
+# of their own); a preset names its own (`dataset.perturb_steer`, `dataset.perturb_lane`).
 PERTURB_STEER = {"bc_traffic": 0.1}
+# how a perturbation shows in its datasets' folder names (traffic_20_perturb0.1_lane25)
+PERTURBATION_NAMES = {"perturb_steer": "perturb", "perturb_lane": "lane", "perturb_headway": "headway"}
 # run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
 # of its name (torcs_lerobot/training/presets/<name>.json, read when the run is asked for, so that a
 # preset added while a bench process runs is found; docs/training.md, "Presets", says why each holds
@@ -126,12 +129,12 @@ def run_spec(name: str) -> tuple[str, str, dict | tuple]:
     return preset["policy"]["type"], preset["env"]["task"], preset
 
 
-def perturb_steer_of(name: str) -> float:
-    """torcs-record's --perturb-steer for run `name`'s demonstrations: its preset's, or PERTURB_STEER's."""
+def perturbations_of(name: str) -> dict[str, float]:
+    """torcs-record's perturbations (PERTURBATIONS' keys) for run `name`'s demonstrations: its preset's
+    dataset.<key>, or for a lerobot-train run PERTURB_STEER's steering noise; 0 where none is asked."""
     _, _, spec = run_spec(name)
-    if isinstance(spec, dict):
-        return spec.get("dataset", {}).get("perturb_steer") or 0.0
-    return PERTURB_STEER.get(name, 0.0)
+    given = spec.get("dataset", {}) if isinstance(spec, dict) else {"perturb_steer": PERTURB_STEER.get(name, 0.0)}
+    return {key: given.get(key) or 0.0 for key in PERTURBATIONS}
 
 
 def image_size_of(name: str) -> tuple[int, int]:
@@ -140,16 +143,20 @@ def image_size_of(name: str) -> tuple[int, int]:
     return tuple(spec["env"].get("image_size", IMAGE)) if isinstance(spec, dict) else IMAGE
 
 
-def demonstrations(family: str, perturb_steer: float = 0.0, image_size: tuple[int, int] = IMAGE) -> list[Path]:
+def demonstrations(
+    family: str, perturbations: dict[str, float] | None = None, image_size: tuple[int, int] = IMAGE
+) -> list[Path]:
     """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0) and again
     when the code that records them changed (demo_fingerprint, kept beside each dataset); with
-    `perturb_steer`, recorded DART-style (`torcs-record --perturb-steer`), and at an `image_size` other
-    than IMAGE, into datasets of their own."""
+    `perturbations` (torcs-record's --perturb-steer, --perturb-lane, --perturb-headway by PERTURBATIONS'
+    key), recorded DART-style, and at an `image_size` other than IMAGE, into datasets of their own."""
     roots, fingerprint = [], demo_fingerprint()
     episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
     height, width = image_size
+    given = {key: value for key, value in (perturbations or {}).items() if value}
+    options = [arg for key, value in given.items() for arg in ("--" + key.replace("_", "-"), str(value))]
     for task in DEMOS[family]:
-        name = f"{task}_{episodes}" + (f"_perturb{perturb_steer:g}" if perturb_steer else "")
+        name = f"{task}_{episodes}" + "".join(f"_{PERTURBATION_NAMES[key]}{value:g}" for key, value in given.items())
         root = WORK / "datasets" / (name + (f"_{height}x{width}" if tuple(image_size) != IMAGE else ""))
         info, recorded_with = root / "meta" / "info.json", root.parent / f"{root.name}.fingerprint"
         root.parent.mkdir(parents=True, exist_ok=True)
@@ -165,8 +172,8 @@ def demonstrations(family: str, perturb_steer: float = 0.0, image_size: tuple[in
             ):
                 shutil.rmtree(root, ignore_errors=True)
                 _console("torcs-record", "--task", task, "--episodes", str(episodes),
-                         "--image-size", f"{height}x{width}", "--perturb-steer", str(perturb_steer),
-                         "--root", root, "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
+                         "--image-size", f"{height}x{width}", *options, "--root", root,
+                         "--repo-id", f"local/bench_{task}", log=WORK / "record.log")  # fmt: skip
                 recorded_with.write_text(fingerprint)
         roots.append(root)
     return roots
@@ -175,7 +182,7 @@ def demonstrations(family: str, perturb_steer: float = 0.0, image_size: tuple[in
 def train(name: str, seed: int, out: Path) -> float:
     """Train run `name` with training seed `seed` into `out`; returns the wall-clock minutes."""
     policy_type, family, spec = run_spec(name)
-    roots = demonstrations(family, perturb_steer_of(name), image_size_of(name))
+    roots = demonstrations(family, perturbations_of(name), image_size_of(name))
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.monotonic()
     if policy_type == "torcs_bc":
@@ -241,7 +248,8 @@ def evaluate(name: str, out: Path, minutes: float | None) -> dict:
     return {
         "training_minutes": minutes, "iterations": last.get("iteration"),
         "demonstrations_per_setting": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES),
-        "demonstrations_perturb_steer": perturb_steer_of(name), "image_size": list(image_size_of(name)),
+        **{f"demonstrations_{key}": value for key, value in perturbations_of(name).items()},
+        "image_size": list(image_size_of(name)),
         "episodes_trained": last.get("episodes"), "last_training_row": last,
         "evaluated_checkpoint": checkpoint.name, "selection": selection_rows(rows),
         "eval_seeds": report["seeds"], "overall": {k: v for k, v in report["overall"].items() if "histogram" not in k},
@@ -295,7 +303,7 @@ def settings_id(name: str) -> str:
     """A short hash of what run `name` trains with (its preset or arguments and its demonstrations):
     a row holds only the seeds of its current settings."""
     _, family, spec = run_spec(name)
-    settings = {"spec": spec, "perturb_steer": perturb_steer_of(name),
+    settings = {"spec": spec, "perturb_steer": perturbations_of(name)["perturb_steer"],
                 "demonstrations": DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)}  # fmt: skip
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:12]
 

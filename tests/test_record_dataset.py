@@ -206,6 +206,64 @@ def test_perturbed_recording_drives_noisy_steering_and_stores_the_intended_actio
     assert main([*args[:-2], "--perturb-steer", "2", "--root", str(tmp_path / "x")]) == 2  # out of range: refused
 
 
+def test_lane_perturbed_recording_stores_the_on_time_lane_change_while_driving_it_late(tmp_path):
+    """--perturb-lane (DART on the traffic lane change): the expert driven pulls out late, so for a stretch
+    of frames before its own lane change the stored steering (the expert deciding on time) already leads
+    it towards the lane it then moves to; elsewhere the stored action is the one driven. Refused off traffic."""
+    import numpy as np
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from torcs_lerobot.envs.torcs_env import AUX_NAMES
+    from torcs_recording.cli import main
+    from torcs_recording.store import read_recording_info
+
+    root = tmp_path / "traffic"
+    args = ["--task", "traffic", "--episodes", "1", "--frames", "200", "--image-size", "32x48", "--seed", "0"]
+    assert main([*args, "--perturb-lane", "25", "--root", str(root), "--repo-id", "local/lane"]) == 0
+    assert read_recording_info(root)["perturb_lane"] == 25
+    frames = LeRobotDataset("local/lane", root=root).hf_dataset.with_format("numpy")
+    state, action = np.stack(frames["observation.state"]), np.stack(frames["action"])
+    driven = state[1:, AUX_NAMES.index("steer_t-1")]  # no --perturb-steer: the driven expert's own steering
+    lead = action[:-1, 0] - driven
+    early = np.flatnonzero(np.abs(lead) > 1e-3)
+    assert len(early) >= 5, "seed 0 meets a slower car within 200 frames: the on-time expert pulls out first"
+    side = np.sign(lead[early[0]])
+    gaps = np.flatnonzero(np.diff(early) > 1)
+    block = early[: gaps[0] + 1] if len(gaps) else early
+    assert (np.sign(lead[block]) == side).all()  # one stretch, leading to one side
+    later = driven[block[-1] + 1 : block[-1] + 20]
+    assert (np.sign(later) == side).any() and np.abs(later).max() > 0.1  # the late expert then moves over too
+    refused = ["--episodes", "1", "--image-size", "32x48", "--root", str(tmp_path / "x")]
+    assert main(["--task", "pass_left", *refused, "--perturb-lane", "25"]) == 2  # traffic's decision only
+    assert main(["--task", "traffic", *refused, "--perturb-lane", "60"]) == 2  # beyond the expert's 45 m
+
+
+def test_headway_perturbed_recording_stores_dropping_back_while_driving_close(tmp_path):
+    """--perturb-headway (DART on following): the expert driven follows the car ahead closer than its own
+    1 s, so on the frames where they differ the stored action (the unperturbed expert's) slows down more
+    than the one driven: less throttle or more brake, never the other way; the steering is the driven one."""
+    import numpy as np
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from torcs_lerobot.envs.torcs_env import AUX_NAMES
+    from torcs_recording.cli import main
+    from torcs_recording.store import read_recording_info
+
+    root = tmp_path / "traffic"
+    args = ["--task", "traffic", "--episodes", "1", "--image-size", "32x48", "--seed", "0", "--perturb-headway", "0.8"]
+    assert main([*args, "--root", str(root), "--repo-id", "local/headway"]) == 0
+    assert read_recording_info(root)["perturb_headway"] == 0.8
+    frames = LeRobotDataset("local/headway", root=root).hf_dataset.with_format("numpy")
+    state, action = np.stack(frames["observation.state"]), np.stack(frames["action"])
+    driven = {name: state[1:, AUX_NAMES.index(f"{name}_t-1")] for name in ("steer", "accel", "brake")}
+    more_brake = action[:-1, 2] - driven["brake"]
+    less_accel = driven["accel"] - action[:-1, 1]
+    assert (more_brake > 0.05).sum() >= 10, "seed 0 follows a slower car in its last 150 frames"
+    assert (more_brake > -1e-3).all() and (less_accel > -1e-3).all()  # the stored action only ever slows more
+    np.testing.assert_allclose(action[:-1, 0], driven["steer"], atol=1e-6)
+    assert main(["--task", "traffic", "--episodes", "1", "--perturb-headway", "1", "--root", str(tmp_path / "x")]) == 2
+
+
 def test_exact_video_decodes_to_the_rendered_pixels(tmp_path):
     """--video exact: every stored frame decodes, with both of LeRobot's video backends, to the very pixels
     the env rendered (replayed from the stored actions); compact is a few levels off; the mode is written

@@ -259,13 +259,16 @@ def test_demonstrations_that_do_not_fit_are_refused_before_any_work(pass_dataset
 
 def test_demonstrations_recorded_otherwise_than_the_preset_was_measured_get_a_warning(pass_datasets, caplog):  # noqa: F811
     clean = str(pass_datasets["pass_left"])  # recorded without --perturb-steer
-    check_demonstrations(clean, "pass", IMAGE_SIZE, 10, perturb_steer=0.1)
+    check_demonstrations(clean, "pass", IMAGE_SIZE, 10, {"perturb_steer": 0.1})
     assert "was recorded with --perturb-steer 0, but these settings were measured on demonstrations recorded " \
            "with --perturb-steer 0.1" in caplog.text  # fmt: skip
     caplog.clear()
-    check_demonstrations(clean, "pass", IMAGE_SIZE, 10, perturb_steer=0.0)
-    check_demonstrations(str(pass_datasets["merged"]), "pass", IMAGE_SIZE, 10, perturb_steer=0.1)  # no recording info
+    check_demonstrations(clean, "pass", IMAGE_SIZE, 10, {"perturb_steer": 0.0})
+    check_demonstrations(str(pass_datasets["merged"]), "pass", IMAGE_SIZE, 10, {"perturb_steer": 0.1})  # no info
     assert "perturb-steer" not in caplog.text
+    check_demonstrations(clean, "pass", IMAGE_SIZE, 10, {"perturb_steer": 0.0, "perturb_lane": 25.0})
+    assert "was recorded with --perturb-lane 0, but these settings were measured on demonstrations recorded " \
+           "with --perturb-lane 25" in caplog.text and "perturb-steer" not in caplog.text  # fmt: skip
 
 
 def test_a_checkpoint_is_evaluated_on_its_own_task_family(pass_datasets, tmp_path):  # noqa: F811

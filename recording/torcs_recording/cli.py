@@ -30,9 +30,10 @@ from torcs_recording.errors import RecordError
 # -> option. Left out with --resume, they are the dataset's; given, they must match it.
 RESUME_SETTINGS = {"task": "--task", "backend": "--backend", "expert": "--expert", "camera": "--camera",
                    "frames": "--frames", "fps": "--fps", "image_size": "--image-size",
-                   "perturb_steer": "--perturb-steer", "video": "--video"}  # fmt: skip
+                   "perturb_steer": "--perturb-steer", "perturb_lane": "--perturb-lane",
+                   "perturb_headway": "--perturb-headway", "video": "--video"}  # fmt: skip
 DEFAULTS = {"backend": "embedded", "expert": "scripted", "camera": "ours", "image_size": "110x200",
-            "perturb_steer": 0.0, "video": "compact"}  # fmt: skip
+            "perturb_steer": 0.0, "perturb_lane": 0.0, "perturb_headway": 0.0, "video": "compact"}  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -57,6 +58,22 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="STD",
         help="drive with Gaussian noise of this std on the expert's steering, storing the action it "
         "intended (DART, Laskey et al. 2017: demonstrations of recovering from drift; default 0)",
+    )
+    parser.add_argument(
+        "--perturb-lane",
+        type=float,
+        metavar="M",
+        help="traffic: drive the scripted expert deciding its lane changes up to M m late (drawn per episode), "
+        "storing what it would do from there had it decided on time (DART on the decision: demonstrations of "
+        "pulling out from close behind a slower car; default 0)",
+    )
+    parser.add_argument(
+        "--perturb-headway",
+        type=float,
+        metavar="S",
+        help="traffic: drive the scripted expert following the car ahead with up to S s less than its 1 s "
+        "headway (drawn per episode), storing what it would do from there (DART on following: "
+        "demonstrations of dropping back from a car followed too close; default 0)",
     )
     parser.add_argument(
         "--video",
@@ -87,6 +104,10 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         raise RecordError(f"bad --seed {args.seed}: seeds are >= 0")
     if args.perturb_steer is not None and not 0.0 <= args.perturb_steer <= 1.0:
         raise RecordError(f"bad --perturb-steer {args.perturb_steer}: give a std in [0, 1] (steering spans -1..1)")
+    if args.perturb_lane is not None and not 0.0 <= args.perturb_lane <= 40.0:
+        raise RecordError(f"bad --perturb-lane {args.perturb_lane}: give metres in [0, 40] (the expert decides at 45)")
+    if args.perturb_headway is not None and not 0.0 <= args.perturb_headway <= 0.9:
+        raise RecordError(f"bad --perturb-headway {args.perturb_headway}: give seconds in [0, 0.9] (of a 1 s headway)")
     args.repo_id = args.repo_id or f"local/torcs_{args.task}"
     try:
         check_repo_id(args.repo_id)
@@ -133,9 +154,11 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         "fps": args.spec.fps,
     }
     for key, option in RESUME_SETTINGS.items():
-        # (a dataset recorded before --camera, --perturb-steer or --video existed was recorded with our
-        # camera, without perturbation and compact; other settings it lacks are not checked)
-        legacy = {"camera": "ours", "perturb_steer": 0.0, "video": "compact"}.get(key) if recorded else None
+        # (a dataset recorded before --camera, a --perturb-* or --video existed was recorded with our camera,
+        # without perturbation and compact; other settings it lacks are not checked)
+        unperturbed = {"perturb_steer": 0.0, "perturb_lane": 0.0, "perturb_headway": 0.0}
+        legacy = {"camera": "ours", **unperturbed, "video": "compact"}.get(key)
+        legacy = legacy if recorded else None
         given, before = getattr(args, key), recorded.get(key, legacy)
         if key == "image_size" and before is not None:
             before = tuple(before)
@@ -302,6 +325,8 @@ def record(args: argparse.Namespace, stop: StopBetweenFrames) -> int:
             backend_kwargs,
             camera=args.camera,
             perturb_steer=args.perturb_steer,
+            perturb_lane=args.perturb_lane,
+            perturb_headway=args.perturb_headway,
         )
     except ValueError as error:
         raise RecordError(str(error).splitlines()[0]) from None
@@ -380,7 +405,8 @@ def recording_settings(args: argparse.Namespace) -> dict:
         "task": args.task, "task_text": args.spec.description, "label_names": list(args.spec.labels),
         "fps": args.fps, "frames": args.frames,
         "image_size": list(args.image_size), "backend": args.backend, "expert": args.expert, "camera": args.camera,
-        "perturb_steer": args.perturb_steer, "video": args.video,
+        "perturb_steer": args.perturb_steer, "perturb_lane": args.perturb_lane,
+        "perturb_headway": args.perturb_headway, "video": args.video,
         "track": args.spec.track, "control_steps_per_frame": control_steps_per_frame(args.fps), "codec": VIDEO_CODEC,
         "discarded": [],
     }  # fmt: skip

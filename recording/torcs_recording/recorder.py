@@ -19,6 +19,7 @@ import numpy as np
 from torcs_lerobot.driving import DrivingView, control_steps_per_frame
 from torcs_lerobot.episodes import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
+from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, TRAFFIC_LOOKAHEAD
 from torcs_lerobot.tasks import family_of, family_text, make_scenario, subtask_id, task_label
 from torcs_lerobot.tracks import load_track
 from torcs_recording.errors import RecordError
@@ -70,9 +71,23 @@ class EpisodeRecorder:
     # the episode's seed; the frame stores the action the expert intended, so that a policy learns from
     # states off the expert's own line how it gets back (behaviour cloning's covariate shift).
     perturb_steer: float = 0.0
+    # DART on the expert's traffic decisions (traffic, scripted expert): each episode the expert driven
+    # decides its lane changes up to `perturb_lane` m late and follows the car ahead with up to
+    # `perturb_headway` s less headway (each drawn uniformly, seeded by the episode's seed), so that it
+    # comes closer behind slower cars than it would; each frame stores what the unperturbed expert would
+    # do from that very state (`ScriptedExpert.unperturbed`): how to pull out from behind a car reached
+    # too late, and how to drop back from one followed too close.
+    perturb_lane: float = 0.0
+    perturb_headway: float = 0.0
     timings: Timings = field(default_factory=Timings)
 
     def __post_init__(self) -> None:
+        if (self.perturb_lane or self.perturb_headway) and (self.task != "traffic" or self.expert != "scripted"):
+            raise ValueError(
+                f"--perturb-lane and --perturb-headway perturb the scripted expert's traffic decisions, not the "
+                f"{self.expert} expert's on {self.task}: record with --task traffic --expert scripted, or leave "
+                "them out"
+            )
         try:
             steps = control_steps_per_frame(self.fps)
         except ValueError as error:
@@ -104,20 +119,25 @@ class EpisodeRecorder:
         observation, scenario, view = self.begin(seed)
         self.driver.reset(scenario, view)
         views, failure, text = [view], "", family_text(self.task)  # the family only: the side is the label's
-        low, high = self.env.action_space.low, self.env.action_space.high
         noise = np.random.default_rng(seed)
+        perturbed = bool(self.perturb_lane or self.perturb_headway)
+        if perturbed:
+            decisions = np.random.default_rng([seed, 1])  # a stream of its own: the steering noise stays as it was
+            self.driver.lane_lookahead = TRAFFIC_LOOKAHEAD - decisions.uniform(0.0, self.perturb_lane)
+            self.driver.follow_headway = FOLLOW_HEADWAY - decisions.uniform(0.0, self.perturb_headway)
         for _ in range(self.frames):
             image = self._timed("rendering", self.env.render)
-            control = self._timed("expert", self.driver.act, view)
-            action = np.clip(np.array([control.steer, control.accel, control.brake], dtype=np.float32), low, high)
+            expert = self.driver.unperturbed() if perturbed else None
+            driven = self._as_action(self._timed("expert", self.driver.act, view))
+            action = driven.copy() if expert is None else self._as_action(self._timed("expert", expert.act, view))
             frame = Frame(
                 image, observation["agent_pos"], observation["sensors"], action, int(self.driver.label(view)), text
             )
             self._timed("encoding", store.add_frame, frame.as_lerobot())
             on_frame()
-            driven = action.copy()
             if self.perturb_steer:
-                driven[0] = np.clip(action[0] + noise.normal(0.0, self.perturb_steer), low[0], high[0])
+                low, high = self.env.action_space.low[0], self.env.action_space.high[0]
+                driven[0] = np.clip(driven[0] + noise.normal(0.0, self.perturb_steer), low, high)
             observation, _, terminated, truncated, info = self._timed("simulation", self.env.step, driven)
             view = DrivingView.from_state(info["state"], view.track)
             views.append(view)
@@ -132,6 +152,11 @@ class EpisodeRecorder:
         self._timed("saving", store.save_episode, metadata)
         return EpisodeResult(seed, True, outcome.reason, self.frames)
 
+    def _as_action(self, control) -> np.ndarray:
+        """[steer, accel, brake] within the env's action space."""
+        space = self.env.action_space
+        return np.clip(np.array([control.steer, control.accel, control.brake], dtype=np.float32), space.low, space.high)
+
     def episode_metadata(self, scenario, seed: int, views) -> dict:
         """What the sidecar keeps per episode (it survives LeRobot's dataset tools)."""
         metadata = {
@@ -143,6 +168,8 @@ class EpisodeRecorder:
             "camera": self.camera,
             "frames": self.frames,
             "perturb_steer": self.perturb_steer,
+            "perturb_lane": self.perturb_lane,
+            "perturb_headway": self.perturb_headway,
             "scenario": scenario.name,
         }
         if self.task == "mixed":

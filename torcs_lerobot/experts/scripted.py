@@ -12,6 +12,7 @@ the bends ahead allow and the car ahead in its path allows, and holds it with a 
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -45,13 +46,26 @@ TRAFFIC_BEHIND = 12.0  # m behind the ego that the other lane must be free for i
 class ScriptedExpert:
     """Expert protocol: `reset(scenario, view)`, then `act(view)` and `label(view)` each frame."""
 
-    def __init__(self, task: str) -> None:
+    def __init__(
+        self, task: str, lane_lookahead: float = TRAFFIC_LOOKAHEAD, follow_headway: float = FOLLOW_HEADWAY
+    ) -> None:
         if check_task(task) in ("pass", "turn"):
             first, second = ("pass_left", "pass_right") if task == "pass" else ("turn_inside", "turn_outside")
             raise ValueError(
                 f"the scripted expert needs a side: use {first} or {second} (the env's task may still be {task!r})"
             )
         self.task = task
+        self.lane_lookahead = lane_lookahead  # m: where a slower car ahead in its lane makes it move over
+        self.follow_headway = follow_headway  # s: kept to a car ahead in its path
+
+    def unperturbed(self) -> ScriptedExpert:
+        """A copy of this expert as it is now, but with its own lane-change lookahead and headway: what it
+        would do from this very state (torcs-record --perturb-lane and --perturb-headway drive one that
+        pulls out late or follows close, and store this copy's action)."""
+        track = self.traffic.track
+        twin = copy.deepcopy(self, memo={id(track): track})  # the track is read-only: shared, not copied
+        twin.lane_lookahead, twin.follow_headway = TRAFFIC_LOOKAHEAD, FOLLOW_HEADWAY
+        return twin
 
     def reset(self, scenario: Scenario, view: DrivingView) -> None:
         self.traffic = TrafficTracker(view.track)
@@ -117,9 +131,9 @@ class ScriptedExpert:
     def _traffic_lane(self, traffic: Traffic) -> float:
         """Keep the lane unless a slower car is close ahead in it and the other lane is free around the ego."""
         lane = math.copysign(LANE_OFFSET, self.path.target)
-        if self._lane_clear(traffic, lane, behind=0.0, ahead=TRAFFIC_LOOKAHEAD):
+        if self._lane_clear(traffic, lane, behind=0.0, ahead=self.lane_lookahead):
             return lane
-        other_free = self._lane_clear(traffic, -lane, behind=TRAFFIC_BEHIND, ahead=TRAFFIC_LOOKAHEAD + 20.0)
+        other_free = self._lane_clear(traffic, -lane, behind=TRAFFIC_BEHIND, ahead=self.lane_lookahead + 20.0)
         return -lane if other_free else lane
 
     def _lane_clear(self, traffic: Traffic, lane: float, behind: float, ahead: float) -> bool:
@@ -148,5 +162,5 @@ class ScriptedExpert:
             clearance = (traffic.width[0] + traffic.width[car]) / 2 + 0.4
             if abs(self.path.at(float(meet_s)) - traffic.lateral[car]) >= clearance:
                 continue  # the planned path goes round it
-            limit = min(limit, car_speed + (gap - FOLLOW_HEADWAY * car_speed - 2.0) / 1.5)
+            limit = min(limit, car_speed + (gap - self.follow_headway * car_speed - 2.0) / 1.5)
         return max(limit, 0.0)

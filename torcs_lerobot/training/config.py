@@ -18,7 +18,7 @@ from lerobot.configs.policies import PreTrainedConfig
 
 from torcs_lerobot.cluster.runtime import check_ray_installed
 from torcs_lerobot.tasks import check_task, family_of
-from torcs_lerobot.training.expert import check_demonstrations
+from torcs_lerobot.training.expert import PERTURBATIONS, check_demonstrations
 from torcs_lerobot.training.reward import RewardConfig
 from torcs_lerobot.training.rollout import VECTORIZATIONS
 from torcs_lerobot.training.segments import run_codes
@@ -36,6 +36,9 @@ class ExpertDatasetConfig:
     # torcs-record's --perturb-steer the settings were measured with (the presets: DART-style
     # demonstrations); datasets recorded otherwise get a warning at start-up. None: not checked.
     perturb_steer: float | None = None
+    # and the --perturb-lane and --perturb-headway (traffic: DART on the expert's decisions), alike
+    perturb_lane: float | None = None
+    perturb_headway: float | None = None
     # Also learn from each demonstration's mirror image (training/mirror.py): a corner's inside lane
     # in the other corner direction, a pass on the other side. Held in memory only; the datasets are
     # not changed. Read by the adversarial loop (BC initialisation, critic, posterior).
@@ -227,4 +230,5 @@ class TorcsTrainConfig:
             raise ValueError("--dataset.mirror: DDPG learns from the env, not from the demonstrations; leave it off")
         if self.dataset.root:  # DDPG reads no frames: its camera size is free
             image_size = None if self.policy.type == "ddpg" else self.env.image_size
-            check_demonstrations(self.dataset.root, self.env.task, image_size, self.env.fps, self.dataset.perturb_steer)
+            perturbations = {key: getattr(self.dataset, key) for key in PERTURBATIONS}
+            check_demonstrations(self.dataset.root, self.env.task, image_size, self.env.fps, perturbations)

@@ -59,15 +59,28 @@ def parse_roots(root: str) -> list[Path]:
     return roots
 
 
+# torcs-record's perturbations a preset names (dataset.<key>), and what each gives its demonstrations
+PERTURBATIONS = {
+    "perturb_steer": "DART: the expert recovering from drift",
+    "perturb_lane": "DART on the traffic lane change: the expert pulling out from close behind a slower car",
+    "perturb_headway": "DART on following: the expert dropping back from a car followed too close",
+}
+
+
 def check_demonstrations(
-    root: str, task: str, image_size: tuple[int, int] | None, fps: int, perturb_steer: float | None = None
+    root: str,
+    task: str,
+    image_size: tuple[int, int] | None,
+    fps: int,
+    perturbations: dict[str, float | None] | None = None,
 ) -> None:
     """Refuse, before any long work, demonstrations the run cannot learn from: another task family, or
     another camera size (None: not checked) or frame rate than the env's. Read from each dataset's
     meta/info.json and torcs-record's recording info, nothing decoded (a dataset from elsewhere has no
-    recorded task). Demonstrations recorded with another `--perturb-steer` than `perturb_steer` (the
-    one a preset was measured with; None: not checked) are a warning: they can be learnt from, but the
-    preset's results were not measured on them."""
+    recorded task). Demonstrations recorded with another perturbation (PERTURBATIONS' keys: torcs-record's
+    --perturb-steer, --perturb-lane, --perturb-headway) than the one a preset was measured with
+    (`perturbations`; None or a key left out: not checked) are a warning: they can be learnt from, but
+    the preset's results were not measured on them."""
     for path in parse_roots(root):
         info = json.loads((path / "meta" / "info.json").read_text())
         image = info["features"].get(IMAGE_KEY)
@@ -87,13 +100,15 @@ def check_demonstrations(
                 f"--dataset.root {path} holds {recorded} demonstrations, but --env.task={task}: pass "
                 f"--env.task={family_of(recorded)}, or the {family_of(task)} datasets"
             )
-        perturbed = recording.get("perturb_steer", 0.0) if recording else None
-        if perturb_steer is not None and perturbed is not None and perturbed != perturb_steer:
+        for key, wanted in (perturbations or {}).items():
+            got = recording.get(key, 0.0) if recording else None
+            if wanted is None or got is None or got == wanted:
+                continue
+            option = "--" + key.replace("_", "-")
             log.warning(
-                "--dataset.root %s was recorded with --perturb-steer %g, but these settings were measured on "
-                "demonstrations recorded with --perturb-steer %g (DART: the expert recovering from drift): "
-                "record them with torcs-record --perturb-steer %g, or pass --dataset.perturb_steer=%g to say "
-                "this is meant", path, perturbed, perturb_steer, perturb_steer, perturbed,
+                "--dataset.root %s was recorded with %s %g, but these settings were measured on demonstrations "
+                "recorded with %s %g (%s): record them with torcs-record %s %g, or pass --dataset.%s=%g to say "
+                "this is meant", path, option, got, option, wanted, PERTURBATIONS[key], option, wanted, key, got,
             )  # fmt: skip
 
 
