@@ -34,6 +34,8 @@ RESUME_SETTINGS = {"task": "--task", "backend": "--backend", "expert": "--expert
                    "perturb_headway": "--perturb-headway", "video": "--video"}  # fmt: skip
 DEFAULTS = {"backend": "embedded", "expert": "scripted", "camera": "ours", "image_size": "110x200",
             "perturb_steer": 0.0, "perturb_lane": 0.0, "perturb_headway": 0.0, "video": "compact"}  # fmt: skip
+# Settings that came after the first datasets: one that lacks them was recorded with their DEFAULTS.
+ADDED_LATER = ("camera", "perturb_steer", "perturb_lane", "perturb_headway", "video")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -154,11 +156,9 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         "fps": args.spec.fps,
     }
     for key, option in RESUME_SETTINGS.items():
-        # (a dataset recorded before --camera, a --perturb-* or --video existed was recorded with our camera,
-        # without perturbation and compact; other settings it lacks are not checked)
-        unperturbed = {"perturb_steer": 0.0, "perturb_lane": 0.0, "perturb_headway": 0.0}
-        legacy = {"camera": "ours", **unperturbed, "video": "compact"}.get(key)
-        legacy = legacy if recorded else None
+        # (a dataset recorded before --camera, a --perturb-* or --video existed was recorded with their
+        # defaults: our camera, without perturbation and compact; other settings it lacks are not checked)
+        legacy = DEFAULTS[key] if recorded and key in ADDED_LATER else None
         given, before = getattr(args, key), recorded.get(key, legacy)
         if key == "image_size" and before is not None:
             before = tuple(before)
