@@ -321,7 +321,9 @@ def _record(name: str, seed: str, result: dict | None = None) -> dict:
         if result is not None:
             run = runs.setdefault(name, {"seeds": {}})
             policy_type, family, spec = run_spec(name)
-            run.update({"type": policy_type, "task": family, "preset" if isinstance(spec, dict) else "args": spec})
+            kind, other = ("preset", "args") if isinstance(spec, dict) else ("args", "preset")
+            run.pop(other, None)  # a run that became a preset (or left one) keeps no stale settings
+            run.update({"type": policy_type, "task": family, kind: spec})
             current = settings_id(name)
             stale = [s for s, r in run["seeds"].items() if r.get("settings_id", current) != current and s != seed]
             for old in stale:  # trained with other settings (git history keeps them)
