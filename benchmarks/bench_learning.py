@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 from torcs_lerobot.training.checkpoint import chosen_checkpoint
-from torcs_lerobot.training.expert import PERTURBATIONS
+from torcs_lerobot.training.expert import PERTURBATIONS, record_option
 from torcs_lerobot.training.presets import available_presets, preset_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -154,7 +154,7 @@ def demonstrations(
     episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
     height, width = image_size
     given = {key: value for key, value in (perturbations or {}).items() if value}
-    options = [arg for key, value in given.items() for arg in ("--" + key.replace("_", "-"), str(value))]
+    options = [arg for key, value in given.items() for arg in (record_option(key), str(value))]
     for task in DEMOS[family]:
         name = f"{task}_{episodes}" + "".join(f"_{PERTURBATION_NAMES[key]}{value:g}" for key, value in given.items())
         root = WORK / "datasets" / (name + (f"_{height}x{width}" if tuple(image_size) != IMAGE else ""))

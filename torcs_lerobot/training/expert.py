@@ -67,6 +67,11 @@ PERTURBATIONS = {
 }
 
 
+def record_option(key: str) -> str:
+    """torcs-record's option for PERTURBATIONS' `key` (perturb_lane -> --perturb-lane)."""
+    return "--" + key.replace("_", "-")
+
+
 def check_demonstrations(
     root: str,
     task: str,
@@ -104,7 +109,7 @@ def check_demonstrations(
             got = recording.get(key, 0.0) if recording else None
             if wanted is None or got is None or got == wanted:
                 continue
-            option = "--" + key.replace("_", "-")
+            option = record_option(key)
             log.warning(
                 "--dataset.root %s was recorded with %s %g, but these settings were measured on demonstrations "
                 "recorded with %s %g (%s): record them with torcs-record %s %g, or pass --dataset.%s=%g to say "
