@@ -106,10 +106,6 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         raise RecordError(f"bad --seed {args.seed}: seeds are >= 0")
     if args.perturb_steer is not None and not 0.0 <= args.perturb_steer <= 1.0:
         raise RecordError(f"bad --perturb-steer {args.perturb_steer}: give a std in [0, 1] (steering spans -1..1)")
-    if args.perturb_lane is not None and not 0.0 <= args.perturb_lane <= 40.0:
-        raise RecordError(f"bad --perturb-lane {args.perturb_lane}: give metres in [0, 40] (the expert decides at 45)")
-    if args.perturb_headway is not None and not 0.0 <= args.perturb_headway <= 0.9:
-        raise RecordError(f"bad --perturb-headway {args.perturb_headway}: give seconds in [0, 0.9] (of a 1 s headway)")
     args.repo_id = args.repo_id or f"local/torcs_{args.task}"
     try:
         check_repo_id(args.repo_id)
@@ -121,6 +117,22 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
     if args.task not in TASKS:
         raise RecordError(f"unknown --task {args.task!r}: choose one of {', '.join(TASKS)}")
     args.spec = task_spec(args.task)
+
+    from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, TRAFFIC_LOOKAHEAD
+
+    # What the perturbations may take off the expert's own lookahead and headway: it still decides 5 m ahead
+    # and keeps 0.1 s
+    lane_max, headway_max = TRAFFIC_LOOKAHEAD - 5.0, FOLLOW_HEADWAY - 0.1
+    if args.perturb_lane is not None and not 0.0 <= args.perturb_lane <= lane_max:
+        raise RecordError(
+            f"bad --perturb-lane {args.perturb_lane}: give metres in [0, {lane_max:g}] (the expert decides at "
+            f"{TRAFFIC_LOOKAHEAD:g})"
+        )
+    if args.perturb_headway is not None and not 0.0 <= args.perturb_headway <= headway_max:
+        raise RecordError(
+            f"bad --perturb-headway {args.perturb_headway}: give seconds in [0, {headway_max:g}] (of a "
+            f"{FOLLOW_HEADWAY:g} s headway)"
+        )
 
     from torcs_lerobot.driving import control_steps_per_frame
     from torcs_lerobot.envs.backends import BACKENDS
