@@ -208,6 +208,11 @@ def test_selection_drives_each_held_back_seed_per_code_without_noise_and_scores_
     assert (
         uncoded["select_score"] == 0.5 and uncoded["select_code_acc"] == 1.0 and "select_dist_vs_experts" not in uncoded
     )
+    # traffic: the judge names no behaviour (-1 throughout), so the codes' map is not weighed (it would read 0)
+    traffic = [path(0, -1, True, 9.0), path(1, -1, True, 9.0), path(1, -1, False, 9.0)]
+    assert selection_score(traffic, k=2)["select_score"] == 0.0
+    unweighed = selection_score(traffic, k=2, behaviours=False)
+    assert unweighed["select_score"] == 0.5 and unweighed["select_code_acc"] == 1.0
 
 
 def test_selection_versus_the_experts_weighs_a_slow_drive_down_and_caps_a_fast_one_at_one():

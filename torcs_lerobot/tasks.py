@@ -107,6 +107,12 @@ def family_of(task: str) -> str:
     return check_task(task).split("_")[0]
 
 
+def shows_behaviour(task: str) -> bool:
+    """Whether the judge names the behaviour an episode of the task showed (the side passed on, the lane
+    held): pass and turn. Code -> behaviour is measured on these only; traffic's codes pick no behaviour."""
+    return family_of(task) in ("pass", "turn")
+
+
 def family_tasks(family: str) -> tuple[str, ...]:
     """The stated tasks an expert drives for a family (pass: pass_left, pass_right; lap: lap)."""
     return tuple(task for task in STATED_TASKS if family_of(task) == family_of(family))

@@ -16,7 +16,7 @@ from torcs_lerobot.driving import DrivingView
 from torcs_lerobot.episodes.progress import PASSED_CAR, SubtaskProgress
 from torcs_lerobot.episodes.traffic import Traffic, TrafficTracker
 from torcs_lerobot.sim import Scenario
-from torcs_lerobot.tasks import corner_lane, family_of, task_subtasks
+from torcs_lerobot.tasks import corner_lane, family_of, shows_behaviour, task_subtasks
 from torcs_lerobot.tracks import next_corner
 
 MIN_CORNER_TIME = 1.5  # s the ego must spend in the corner (or leave it) for a turn to count
@@ -62,7 +62,7 @@ def judge_episode(
     """
     family = family_of(task)
     traffic = _track_views(views)
-    behaviour = _behaviour(family, traffic, views[0].track) if family in ("pass", "turn") else -1
+    behaviour = _behaviour(family, traffic, views[0].track) if shows_behaviour(family) else -1
     incident = _incident(views)
     if incident is not None:
         index, reason = incident
@@ -162,7 +162,7 @@ def behaviour_of(task: str, views: list[DrivingView]) -> int:
     it works on any episode that holds one, mixed ones included. -1 when the episode never shows it.
     """
     family = family_of(task)
-    if family not in ("pass", "turn"):
+    if not shows_behaviour(family):
         raise ValueError(f"behaviour_of needs a pass or turn task, got {task!r}; for a mixed episode ask for each")
     return _behaviour(family, _track_views(views), views[0].track)
 

@@ -36,7 +36,7 @@ from torcs_lerobot.evaluation.policy_eval import (
 )
 from torcs_lerobot.evaluation.ray_episodes import drive_on_ray
 from torcs_lerobot.render import write_mp4
-from torcs_lerobot.tasks import EVAL_SEEDS, check_task, family_of, family_tasks, task_spec
+from torcs_lerobot.tasks import EVAL_SEEDS, check_task, family_of, family_tasks, shows_behaviour, task_spec
 from torcs_lerobot.tracks import load_track
 from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.factory import Batcher, load_policy
@@ -137,7 +137,7 @@ def evaluate(cfg: TorcsEvalConfig) -> dict:
         summary["dist_vs_experts"] = summary["dist_mean"] / experts_all["dist_mean"]
 
     # 3. Which behaviour each code produced (the judge), and code -> behaviour under the best assignment.
-    if family in ("pass", "turn"):
+    if shows_behaviour(family):
         for code, runs in episodes.items():
             shown = np.array([e.behaviour for e in runs])
             report["per_code"][str(code)]["behaviour_counts"] = {str(b): int((shown == b).sum()) for b in (-1, 0, 1)}

@@ -23,6 +23,7 @@ import torch
 from torch.distributions import Independent, Normal, kl_divergence
 from tqdm import tqdm
 
+from torcs_lerobot.tasks import shows_behaviour
 from torcs_lerobot.training.assignment import best_assignment_accuracy
 from torcs_lerobot.training.bc_init import (
     demo_imitation_batch,
@@ -127,6 +128,7 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
     paired = codes is not None and loop.codes == "alternate"
     seeds = rollout_seeds(state["next_seed"], repeat=k if paired else 1, reserved=loop.select.reserved_seeds())
     select_codes = list(range(k)) if k and not causal else [-1]
+    behaviours = shows_behaviour(cfg.env.task)  # whether code -> behaviour is measured (traffic: no)
     select_versus = None  # the experts' distance on the held-back seeds, when the score weighs it
     if loop.select.every and loop.select.versus_experts:
         select_versus = experts_distance(cfg.env.task, loop.select, cfg.env.max_frames, cfg.env.fps, cfg.env.backend)
@@ -211,8 +213,9 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
 
         # 6. Metrics, progress bar, checkpoint.
         row = {"iteration": iteration + 1, "minutes": (time.monotonic() - t_start) / 60, "episodes": state["episodes"],
-               "env_steps": int(sum(map(len, paths))), **path_metrics(paths, scored, loop.gamma, k), **critic_info,
-               "posterior_loss": posterior_loss, "value_loss": value_loss, **update_info, **rollouts.wire}  # fmt: skip
+               "env_steps": int(sum(map(len, paths))), **path_metrics(paths, scored, loop.gamma, k, behaviours),
+               **critic_info, "posterior_loss": posterior_loss, "value_loss": value_loss, **update_info,
+               **rollouts.wire}  # fmt: skip
         if k and not causal:
             with times("metrics"):
                 row["posterior_acc_demos"] = demo_posterior_accuracy(policy, batch_of, critic_expert, expert_probe, k)
@@ -227,16 +230,17 @@ def train_adversarial(cfg: TorcsTrainConfig) -> Path:
         if selected:
             policy.eval()
             with times("select"):
-                row |= selection_score(rollouts.collect(selection_specs(loop.select, select_codes)), k, select_versus)
+                driven = rollouts.collect(selection_specs(loop.select, select_codes))
+                row |= selection_score(driven, k, select_versus, behaviours)
             select_seconds = times.seconds["select"]
             row["select_best"] = is_better(row, state.get("best"))
             if row["select_best"]:
                 state["best"] = {key: row[key] for key in ("iteration", "select_score", "select_dist")}
         t_last = time.monotonic() - t_start  # the next iteration is timed from here, without this drive
         metrics.write(row | times.row())
+        code_acc = {"code_acc": f"{row['code_behaviour_acc']:.2f}"} if "code_behaviour_acc" in row else {}
         bar.set_postfix(success=f"{row['success_rate']:.2f}", dist=f"{row['dist_mean']:.0f}",
-                        ret=f"{row['return_discounted']:.1f}",
-                        code_acc=f"{row.get('code_behaviour_acc', float('nan')):.2f}",
+                        ret=f"{row['return_discounted']:.1f}", **code_acc,
                         w=f"{row.get('wasserstein', 0):.3f}")  # fmt: skip
         if state["iteration"] % cfg.save_freq == 0 or last or selected:
             checkpoint_dir = save_checkpoint(out, state["iteration"], loop.iterations, cfg, policy, preprocessor,
@@ -384,9 +388,9 @@ def ppo_update(policy, optimizer, batch, latent, action, old_log_prob, advantage
     return {"ppo_loss": float(loss.detach())}
 
 
-def path_metrics(paths, scored, gamma: float, k: int) -> dict:
+def path_metrics(paths, scored, gamma: float, k: int, behaviours: bool = True) -> dict:
     """Success (the judge's, on the whole task), distance, returns, failure rates, and per code:
-    success, distance and the behaviour shown."""
+    success, distance and, where the task shows one (`behaviours`), the behaviour shown."""
     dist = np.array([p.dist_raced for p in paths])
     row = {
         "success_rate": float(np.mean([p.is_success for p in paths])),
@@ -405,10 +409,10 @@ def path_metrics(paths, scored, gamma: float, k: int) -> dict:
         mine = [p for p in coded if p.code == code]
         row[f"dist_code{code}"] = float(np.mean([p.dist_raced for p in mine])) if mine else float("nan")
         row[f"success_code{code}"] = float(np.mean([p.is_success for p in mine])) if mine else float("nan")
-        for behaviour in range(k):
+        for behaviour in range(k if behaviours else 0):
             shown = [p.behaviour == behaviour for p in mine]
             row[f"code{code}_behaviour{behaviour}"] = float(np.mean(shown)) if mine else float("nan")
-    if coded:
+    if coded and behaviours:
         row["code_behaviour_acc"] = best_assignment_accuracy([p.code for p in coded], [p.behaviour for p in coded], k)
     return row
 

@@ -7,8 +7,8 @@ block of training seeds that no rollout uses (`reserved_seeds`), and points `che
 checkpoint that scored highest. This is early stopping on a validation set: EVAL_SEEDS stay unseen.
 
 The score is the share of episodes that do the whole task on the sides they chose (for a coded policy,
-its worst code's share: the targets are per code), times, for a coded policy, how well its codes pick
-the behaviours (best one-to-one map); ties go to the longer mean distance. With
+its worst code's share: the targets are per code), times, for a coded policy on pass or turn, how well its
+codes pick the behaviours (best one-to-one map); ties go to the longer mean distance. With
 `--loop.select.versus_experts`, the score is also multiplied by the mean distance as a fraction of the
 scripted experts' on the same seeds, capped at 1: on turn the loop slows the car as it trains (seed 3:
 67 m per rollout early, 60 m late), which success alone does not see.
@@ -76,12 +76,13 @@ def experts_distance(task: str, select: SelectionConfig, max_frames: int, fps: i
     return float(np.mean(distances))
 
 
-def selection_score(paths, k: int, experts_dist: float | None = None) -> dict:
+def selection_score(paths, k: int, experts_dist: float | None = None, behaviours: bool = True) -> dict:
     """The selection's measures of the paths driven on `selection_specs`: score, success (the worst
-    code's), distance; with `experts_dist`, the distance's fraction of it also weighs the score."""
+    code's), distance; with `experts_dist`, the distance's fraction of it also weighs the score. Without
+    `behaviours` (traffic: the judge names none) the codes' map to behaviours is not weighed."""
     by_code = {code: [p.is_success_own_sides for p in paths if p.code == code] for code in {p.code for p in paths}}
     success = float(min(np.mean(runs) for runs in by_code.values()))
-    coded = [p for p in paths if p.code >= 0]
+    coded = [p for p in paths if p.code >= 0 and behaviours]
     code_acc = best_assignment_accuracy([p.code for p in coded], [p.behaviour for p in coded], k) if coded else 1.0
     dist = float(np.mean([p.dist_raced for p in paths]))
     row = {"select_success": success, "select_code_acc": code_acc, "select_dist": dist}
