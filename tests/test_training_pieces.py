@@ -8,6 +8,7 @@ import torch
 
 from torcs_lerobot.evaluation.policy_eval import expert_results
 from torcs_lerobot.tasks import TRAIN_SEEDS
+from torcs_lerobot.training.adversarial import path_metrics
 from torcs_lerobot.training.buffer import Path, PathBuffer, stack_paths
 from torcs_lerobot.training.gae import compute_gae, discounted_sum
 from torcs_lerobot.training.ppo import ppo_loss
@@ -213,6 +214,20 @@ def test_selection_drives_each_held_back_seed_per_code_without_noise_and_scores_
     assert selection_score(traffic, k=2)["select_score"] == 0.0
     unweighed = selection_score(traffic, k=2, behaviours=False)
     assert unweighed["select_score"] == 0.5 and unweighed["select_code_acc"] == 1.0
+
+
+def test_path_metrics_leave_code_to_behaviour_out_where_the_judge_names_no_behaviour():
+    paths = []
+    for code in (0, 1):
+        p = _path(3, code, terminated=False)
+        p.code, p.behaviour, p.is_success, p.dist_raced = code, -1, True, 10.0 + code
+        paths.append(p)
+    zeros = torch.zeros(3)
+    scored = [{"terms": adversarial_reward(zeros, None, zeros.bool(), RewardConfig())} for _ in paths]
+    traffic = path_metrics(paths, scored, 0.95, k=2, behaviours=False)
+    assert traffic["dist_code1"] == 11.0 and traffic["success_code0"] == 1.0
+    assert not [key for key in traffic if "behaviour" in key]
+    assert path_metrics(paths, scored, 0.95, k=2)["code_behaviour_acc"] == 0.0  # what traffic used to log
 
 
 def test_selection_versus_the_experts_weighs_a_slow_drive_down_and_caps_a_fast_one_at_one():

@@ -120,8 +120,8 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
 
     from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, TRAFFIC_LOOKAHEAD
 
-    # What the perturbations may take off the expert's own lookahead and headway: it still decides 5 m ahead
-    # and keeps 0.1 s
+    # What the perturbations may take off the expert's own lookahead and headway: it still decides 5 m
+    # before a slower car and keeps 0.1 s.
     lane_max, headway_max = TRAFFIC_LOOKAHEAD - 5.0, FOLLOW_HEADWAY - 0.1
     if args.perturb_lane is not None and not 0.0 <= args.perturb_lane <= lane_max:
         raise RecordError(

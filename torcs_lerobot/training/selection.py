@@ -82,7 +82,7 @@ def selection_score(paths, k: int, experts_dist: float | None = None, behaviours
     `behaviours` (traffic: the judge names none) the codes' map to behaviours is not weighed."""
     by_code = {code: [p.is_success_own_sides for p in paths if p.code == code] for code in {p.code for p in paths}}
     success = float(min(np.mean(runs) for runs in by_code.values()))
-    coded = [p for p in paths if p.code >= 0 and behaviours]
+    coded = [p for p in paths if p.code >= 0] if behaviours else []
     code_acc = best_assignment_accuracy([p.code for p in coded], [p.behaviour for p in coded], k) if coded else 1.0
     dist = float(np.mean([p.dist_raced for p in paths]))
     row = {"select_success": success, "select_code_acc": code_acc, "select_dist": dist}
