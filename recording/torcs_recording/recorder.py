@@ -20,7 +20,7 @@ from torcs_lerobot.driving import DrivingView, control_steps_per_frame
 from torcs_lerobot.episodes import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
 from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, TRAFFIC_LOOKAHEAD
-from torcs_lerobot.tasks import family_of, family_text, make_scenario, subtask_id, task_label
+from torcs_lerobot.tasks import family_of, family_text, make_scenario, shows_behaviour, subtask_id, task_label
 from torcs_lerobot.tracks import load_track
 from torcs_recording.errors import RecordError
 from torcs_recording.schema import Frame
@@ -175,7 +175,7 @@ class EpisodeRecorder:
         if self.task == "mixed":
             subtasks = list(scenario.subtasks)
             metadata.update(label=[subtask_id(name) for name in subtasks], subtasks=subtasks)
-        elif self.task == family_of(self.task) in ("pass", "turn"):  # no side asked: the one driven
+        elif self.task == family_of(self.task) and shows_behaviour(self.task):  # no side asked: the one driven
             metadata["label"] = behaviour_of(self.task, views)
         else:
             metadata["label"] = task_label(self.task)
