@@ -69,7 +69,8 @@ BC_TRAFFIC = (*POLICY_NETS, "--steps=6000", f"--policy.optimizer_lr={BC_LR}",
 # of their own); a preset names its own (`dataset.perturb_steer`, `dataset.perturb_lane`).
 PERTURB_STEER = {"bc_traffic": 0.1}
 # how a perturbation shows in its datasets' folder names (traffic_20_perturb0.1_lane25)
-PERTURBATION_NAMES = {"perturb_steer": "perturb", "perturb_lane": "lane", "perturb_headway": "headway"}
+PERTURBATION_NAMES = {"perturb_steer": "perturb", "perturb_lane": "lane", "perturb_headway": "headway",
+                      "perturb_reaction": "reaction"}  # fmt: skip
 # run name -> (policy type, task family, lerobot-train args); every other run is the torcs-train preset
 # of its name (torcs_lerobot/training/presets/<name>.json, read when the run is asked for, so that a
 # preset added while a bench process runs is found; docs/training.md, "Presets", says why each holds
@@ -148,8 +149,8 @@ def demonstrations(
 ) -> list[Path]:
     """DEMO_EPISODES expert trajectories per setting, recorded once (training seeds from 0) and again
     when the code that records them changed (demo_fingerprint, kept beside each dataset); with
-    `perturbations` (torcs-record's --perturb-steer, --perturb-lane, --perturb-headway by PERTURBATIONS'
-    key), recorded DART-style, and at an `image_size` other than IMAGE, into datasets of their own."""
+    `perturbations` (torcs-record's --perturb-* options by PERTURBATIONS' key), recorded DART-style,
+    and at an `image_size` other than IMAGE, into datasets of their own."""
     roots, fingerprint = [], demo_fingerprint()
     episodes = DEMO_EPISODES.get(family, DEFAULT_DEMO_EPISODES)
     height, width = image_size

@@ -264,6 +264,35 @@ def test_headway_perturbed_recording_stores_dropping_back_while_driving_close(tm
     assert main(["--task", "traffic", "--episodes", "1", "--perturb-headway", "1", "--root", str(tmp_path / "x")]) == 2
 
 
+def test_reaction_perturbed_recording_stores_braking_the_late_expert_has_not_begun(tmp_path):
+    """--perturb-reaction (DART on following): the expert driven takes no notice of a car ahead until it
+    is within 5 m (60 m less 55), so it comes up on a slower car at speed; each stored action is the
+    unperturbed expert's, which began following long before: it brakes where the driven one does not
+    (seed 0: up to 0.5, the driven expert not at all), never less, and steers as driven. Refused off
+    traffic and beyond the expert's reach."""
+    import numpy as np
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from torcs_lerobot.envs.torcs_env import AUX_NAMES
+    from torcs_recording.cli import main
+    from torcs_recording.store import read_recording_info
+
+    root = tmp_path / "traffic"
+    args = ["--task", "traffic", "--episodes", "1", "--image-size", "32x48", "--seed", "0", "--perturb-reaction", "55"]
+    assert main([*args, "--root", str(root), "--repo-id", "local/reaction"]) == 0
+    assert read_recording_info(root)["perturb_reaction"] == 55
+    frames = LeRobotDataset("local/reaction", root=root).hf_dataset.with_format("numpy")
+    state, action = np.stack(frames["observation.state"]), np.stack(frames["action"])
+    driven = {name: state[1:, AUX_NAMES.index(f"{name}_t-1")] for name in ("steer", "accel", "brake")}
+    more_brake = action[:-1, 2] - driven["brake"]
+    assert (more_brake > 0.05).sum() >= 10 and action[:, 2].max() > 0.3, "seed 0 comes up on a slower car"
+    assert (more_brake > -1e-3).all() and (driven["accel"] - action[:-1, 1] > -1e-3).all()  # only ever slower
+    np.testing.assert_allclose(action[:-1, 0], driven["steer"], atol=1e-6)
+    refused = ["--episodes", "1", "--image-size", "32x48", "--root", str(tmp_path / "x")]
+    assert main(["--task", "pass_left", *refused, "--perturb-reaction", "20"]) == 2  # traffic's following only
+    assert main(["--task", "traffic", *refused, "--perturb-reaction", "56"]) == 2  # it still reacts 5 m behind
+
+
 def test_exact_video_decodes_to_the_rendered_pixels(tmp_path):
     """--video exact: every stored frame decodes, with both of LeRobot's video backends, to the very pixels
     the env rendered (replayed from the stored actions); compact is a few levels off; the mode is written

@@ -31,11 +31,13 @@ from torcs_recording.errors import RecordError
 RESUME_SETTINGS = {"task": "--task", "backend": "--backend", "expert": "--expert", "camera": "--camera",
                    "frames": "--frames", "fps": "--fps", "image_size": "--image-size",
                    "perturb_steer": "--perturb-steer", "perturb_lane": "--perturb-lane",
-                   "perturb_headway": "--perturb-headway", "video": "--video"}  # fmt: skip
+                   "perturb_headway": "--perturb-headway", "perturb_reaction": "--perturb-reaction",
+                   "video": "--video"}  # fmt: skip
 DEFAULTS = {"backend": "embedded", "expert": "scripted", "camera": "ours", "image_size": "110x200",
-            "perturb_steer": 0.0, "perturb_lane": 0.0, "perturb_headway": 0.0, "video": "compact"}  # fmt: skip
+            "perturb_steer": 0.0, "perturb_lane": 0.0, "perturb_headway": 0.0, "perturb_reaction": 0.0,
+            "video": "compact"}  # fmt: skip
 # Settings that came after the first datasets: one that lacks them was recorded with their DEFAULTS.
-ADDED_LATER = ("camera", "perturb_steer", "perturb_lane", "perturb_headway", "video")
+ADDED_LATER = ("camera", "perturb_steer", "perturb_lane", "perturb_headway", "perturb_reaction", "video")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -78,6 +80,14 @@ def build_parser() -> argparse.ArgumentParser:
         "demonstrations of dropping back from a car followed too close; default 0)",
     )
     parser.add_argument(
+        "--perturb-reaction",
+        type=float,
+        metavar="M",
+        help="traffic: drive the scripted expert reacting to a car ahead in its path M m later than its 60 m "
+        "(nose to tail, every episode), storing what it would do from there (DART on following: "
+        "demonstrations of braking hard behind a slower car come up on fast; default 0)",
+    )
+    parser.add_argument(
         "--video",
         help="how the camera is stored: compact (default; 4:2:0 h264, a few levels off the rendered pixels) or "
         "exact (lossless h264, the pixels as rendered, 2-3x the bytes: nothing for an adversarial critic to "
@@ -118,11 +128,11 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         raise RecordError(f"unknown --task {args.task!r}: choose one of {', '.join(TASKS)}")
     args.spec = task_spec(args.task)
 
-    from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, TRAFFIC_LOOKAHEAD
+    from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, FOLLOW_REACH, TRAFFIC_LOOKAHEAD
 
-    # What the perturbations may take off the expert's own lookahead and headway: it still decides 5 m
-    # before a slower car and keeps 0.1 s.
-    lane_max, headway_max = TRAFFIC_LOOKAHEAD - 5.0, FOLLOW_HEADWAY - 0.1
+    # What the perturbations may take off the expert's own lookahead, headway and reach: it still decides
+    # 5 m before a slower car, keeps 0.1 s and reacts 5 m behind one.
+    lane_max, headway_max, reaction_max = TRAFFIC_LOOKAHEAD - 5.0, FOLLOW_HEADWAY - 0.1, FOLLOW_REACH - 5.0
     if args.perturb_lane is not None and not 0.0 <= args.perturb_lane <= lane_max:
         raise RecordError(
             f"bad --perturb-lane {args.perturb_lane}: give metres in [0, {lane_max:g}] (the expert decides at "
@@ -132,6 +142,11 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
         raise RecordError(
             f"bad --perturb-headway {args.perturb_headway}: give seconds in [0, {headway_max:g}] (of a "
             f"{FOLLOW_HEADWAY:g} s headway)"
+        )
+    if args.perturb_reaction is not None and not 0.0 <= args.perturb_reaction <= reaction_max:
+        raise RecordError(
+            f"bad --perturb-reaction {args.perturb_reaction}: give metres in [0, {reaction_max:g}] (the expert "
+            f"reacts {FOLLOW_REACH:g} m behind a car ahead)"
         )
 
     from torcs_lerobot.driving import control_steps_per_frame
@@ -339,6 +354,7 @@ def record(args: argparse.Namespace, stop: StopBetweenFrames) -> int:
             perturb_steer=args.perturb_steer,
             perturb_lane=args.perturb_lane,
             perturb_headway=args.perturb_headway,
+            perturb_reaction=args.perturb_reaction,
         )
     except ValueError as error:
         raise RecordError(str(error).splitlines()[0]) from None
@@ -418,7 +434,7 @@ def recording_settings(args: argparse.Namespace) -> dict:
         "fps": args.fps, "frames": args.frames,
         "image_size": list(args.image_size), "backend": args.backend, "expert": args.expert, "camera": args.camera,
         "perturb_steer": args.perturb_steer, "perturb_lane": args.perturb_lane,
-        "perturb_headway": args.perturb_headway, "video": args.video,
+        "perturb_headway": args.perturb_headway, "perturb_reaction": args.perturb_reaction, "video": args.video,
         "track": args.spec.track, "control_steps_per_frame": control_steps_per_frame(args.fps), "codec": VIDEO_CODEC,
         "discarded": [],
     }  # fmt: skip

@@ -19,7 +19,7 @@ import numpy as np
 from torcs_lerobot.driving import DrivingView, control_steps_per_frame
 from torcs_lerobot.episodes import behaviour_of, judge_episode
 from torcs_lerobot.experts import make_expert
-from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, TRAFFIC_LOOKAHEAD
+from torcs_lerobot.experts.scripted import FOLLOW_HEADWAY, FOLLOW_REACH, TRAFFIC_LOOKAHEAD
 from torcs_lerobot.tasks import family_of, family_text, make_scenario, shows_behaviour, subtask_id, task_label
 from torcs_lerobot.tracks import load_track
 from torcs_recording.errors import RecordError
@@ -79,12 +79,18 @@ class EpisodeRecorder:
     # too late, and how to drop back from one followed too close.
     perturb_lane: float = 0.0
     perturb_headway: float = 0.0
+    # and reacts to a car ahead in its path only once it is `perturb_reaction` m nearer than its own
+    # FOLLOW_REACH (nose to tail; every episode alike), so that it comes up on a slower car fast and must
+    # brake hard: each frame stores how the unperturbed expert, which began following long before, brakes
+    # from there (the demonstrations otherwise hold no hard braking: docs/training.md, "Braking in traffic").
+    perturb_reaction: float = 0.0
     timings: Timings = field(default_factory=Timings)
 
     def __post_init__(self) -> None:
-        if (self.perturb_lane or self.perturb_headway) and (self.task != "traffic" or self.expert != "scripted"):
+        if self.decisions_perturbed and (self.task != "traffic" or self.expert != "scripted"):
             raise ValueError(
-                f"--perturb-lane and --perturb-headway perturb the scripted expert's traffic decisions, not the "
+                f"--perturb-lane, --perturb-headway and --perturb-reaction perturb the scripted expert's traffic "
+                f"decisions, not the "
                 f"{self.expert} expert's on {self.task}: record with --task traffic --expert scripted, or leave "
                 "them out"
             )
@@ -105,6 +111,11 @@ class EpisodeRecorder:
         )
         self.driver = make_expert(self.expert, self.task)
 
+    @property
+    def decisions_perturbed(self) -> bool:
+        """Whether the expert driven is not the one whose actions are stored (DART on its decisions)."""
+        return bool(self.perturb_lane or self.perturb_headway or self.perturb_reaction)
+
     def begin(self, seed: int):
         """Reset into the episode of `seed`; returns (observation, scenario, first view). Called once
         before the dataset is created, it reaches a remote backend before anything is written;
@@ -120,11 +131,12 @@ class EpisodeRecorder:
         self.driver.reset(scenario, view)
         views, failure, text = [view], "", family_text(self.task)  # the family only: the side is the label's
         noise = np.random.default_rng(seed)
-        perturbed = bool(self.perturb_lane or self.perturb_headway)
+        perturbed = self.decisions_perturbed
         if perturbed:
             decisions = np.random.default_rng([seed, 1])  # a stream of its own: the steering noise stays as it was
             self.driver.lane_lookahead = TRAFFIC_LOOKAHEAD - decisions.uniform(0.0, self.perturb_lane)
             self.driver.follow_headway = FOLLOW_HEADWAY - decisions.uniform(0.0, self.perturb_headway)
+            self.driver.follow_reach = FOLLOW_REACH - self.perturb_reaction
         for _ in range(self.frames):
             image = self._timed("rendering", self.env.render)
             expert = self.driver.unperturbed() if perturbed else None
@@ -170,6 +182,7 @@ class EpisodeRecorder:
             "perturb_steer": self.perturb_steer,
             "perturb_lane": self.perturb_lane,
             "perturb_headway": self.perturb_headway,
+            "perturb_reaction": self.perturb_reaction,
             "scenario": scenario.name,
         }
         if self.task == "mixed":

@@ -39,6 +39,7 @@ BRAKING = 3.5  # m/s^2 planned braking before a bend
 RETURN_MARGIN = 0.8  # m beyond the pass clearance before turning back in
 FREE_DRIVING_SPEED = 25.0  # m/s cruise when the scenario starts from rest (lap)
 FOLLOW_HEADWAY = 1.0  # s kept to a car ahead in the ego's path
+FOLLOW_REACH = 60.0  # m nose to tail within which a car ahead in the ego's path sets its speed
 TRAFFIC_LOOKAHEAD = 45.0  # m ahead in its lane at which a slower car makes the ego change lanes (traffic task)
 TRAFFIC_BEHIND = 12.0  # m behind the ego that the other lane must be free for it to move over
 
@@ -47,7 +48,11 @@ class ScriptedExpert:
     """Expert protocol: `reset(scenario, view)`, then `act(view)` and `label(view)` each frame."""
 
     def __init__(
-        self, task: str, lane_lookahead: float = TRAFFIC_LOOKAHEAD, follow_headway: float = FOLLOW_HEADWAY
+        self,
+        task: str,
+        lane_lookahead: float = TRAFFIC_LOOKAHEAD,
+        follow_headway: float = FOLLOW_HEADWAY,
+        follow_reach: float = FOLLOW_REACH,
     ) -> None:
         if check_task(task) in ("pass", "turn"):
             first, second = ("pass_left", "pass_right") if task == "pass" else ("turn_inside", "turn_outside")
@@ -57,14 +62,16 @@ class ScriptedExpert:
         self.task = task
         self.lane_lookahead = lane_lookahead  # m: where a slower car ahead in its lane makes it move over
         self.follow_headway = follow_headway  # s: kept to a car ahead in its path
+        self.follow_reach = follow_reach  # m nose to tail: a car ahead farther than this is not followed yet
 
     def unperturbed(self) -> ScriptedExpert:
-        """A copy of this expert as it is now, but with its own lane-change lookahead and headway: what it
-        would do from this very state (torcs-record --perturb-lane and --perturb-headway drive one that
-        pulls out late or follows close, and store this copy's action)."""
+        """A copy of this expert as it is now, but with its own lane-change lookahead, headway and reach:
+        what it would do from this very state (torcs-record --perturb-lane, --perturb-headway and
+        --perturb-reaction drive one that pulls out late, follows close or reacts late to a car ahead,
+        and store this copy's action)."""
         track = self.traffic.track
         twin = copy.deepcopy(self, memo={id(track): track})  # the track is read-only: shared, not copied
-        twin.lane_lookahead, twin.follow_headway = TRAFFIC_LOOKAHEAD, FOLLOW_HEADWAY
+        twin.lane_lookahead, twin.follow_headway, twin.follow_reach = TRAFFIC_LOOKAHEAD, FOLLOW_HEADWAY, FOLLOW_REACH
         return twin
 
     def reset(self, scenario: Scenario, view: DrivingView) -> None:
@@ -154,7 +161,7 @@ class ScriptedExpert:
         limit = math.inf
         for car in range(1, len(traffic.s)):
             gap = traffic.gap(car) - (traffic.length[0] + traffic.length[car]) / 2  # nose to tail
-            if gap < -traffic.length[0] or gap > 60.0:
+            if gap < -traffic.length[0] or gap > self.follow_reach:
                 continue
             car_speed = traffic.speed[car] if np.isfinite(traffic.speed[car]) else speed
             closing = max(speed - car_speed, 0.1)

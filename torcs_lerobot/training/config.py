@@ -36,9 +36,11 @@ class ExpertDatasetConfig:
     # torcs-record's --perturb-steer the settings were measured with (the presets: DART-style
     # demonstrations); datasets recorded otherwise get a warning at start-up. None: not checked.
     perturb_steer: float | None = None
-    # and the --perturb-lane and --perturb-headway (traffic: DART on the expert's decisions), alike
+    # and the --perturb-lane, --perturb-headway and --perturb-reaction (traffic: DART on the expert's
+    # decisions), alike
     perturb_lane: float | None = None
     perturb_headway: float | None = None
+    perturb_reaction: float | None = None
     # Also learn from each demonstration's mirror image (training/mirror.py): a corner's inside lane
     # in the other corner direction, a pass on the other side. Held in memory only; the datasets are
     # not changed. Read by the adversarial loop (BC initialisation, critic, posterior).

@@ -64,6 +64,7 @@ PERTURBATIONS = {
     "perturb_steer": "DART: the expert recovering from drift",
     "perturb_lane": "DART on the traffic lane change: the expert pulling out from close behind a slower car",
     "perturb_headway": "DART on following: the expert dropping back from a car followed too close",
+    "perturb_reaction": "DART on following: the expert braking hard behind a slower car it came up on fast",
 }
 
 
@@ -83,7 +84,7 @@ def check_demonstrations(
     another camera size (None: not checked) or frame rate than the env's. Read from each dataset's
     meta/info.json and torcs-record's recording info, nothing decoded (a dataset from elsewhere has no
     recorded task). Demonstrations recorded with another perturbation (PERTURBATIONS' keys: torcs-record's
-    --perturb-steer, --perturb-lane, --perturb-headway) than the one a preset was measured with
+    --perturb-steer, --perturb-lane, --perturb-headway, --perturb-reaction) than the one a preset was measured with
     (`perturbations`; None or a key left out: not checked) are a warning: they can be learnt from, but
     the preset's results were not measured on them."""
     for path in parse_roots(root):
