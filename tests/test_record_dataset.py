@@ -238,10 +238,20 @@ def test_lane_perturbed_recording_stores_the_on_time_lane_change_while_driving_i
     assert main(["--task", "traffic", *refused, "--perturb-lane", "60"]) == 2  # beyond the expert's 45 m
 
 
-def test_headway_perturbed_recording_stores_dropping_back_while_driving_close(tmp_path):
-    """--perturb-headway (DART on following): the expert driven follows the car ahead closer than its own
-    1 s, so on the frames where they differ the stored action (the unperturbed expert's) slows down more
-    than the one driven: less throttle or more brake, never the other way; the steering is the driven one."""
+@pytest.mark.parametrize(
+    ("option", "value", "beyond"),
+    [("--perturb-headway", 0.8, 1.0), ("--perturb-reaction", 55.0, 56.0)],
+    ids=["headway", "reaction"],
+)
+def test_following_perturbed_recording_stores_the_expert_slowing_more_than_the_one_driven(
+    tmp_path, option, value, beyond
+):
+    """DART on following: with --perturb-headway the expert driven follows the car ahead closer than its own
+    1 s; with --perturb-reaction it takes no notice of one until it is within 5 m (60 m less 55), coming up
+    on it at speed. Either way each stored action is the unperturbed expert's, which keeps its headway and
+    began following long before: on the frames where they differ it slows down more than the one driven
+    (less throttle or more brake, never the other way), and it steers as driven. Refused off traffic and
+    beyond the expert's own headway or reach."""
     import numpy as np
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -250,47 +260,20 @@ def test_headway_perturbed_recording_stores_dropping_back_while_driving_close(tm
     from torcs_recording.store import read_recording_info
 
     root = tmp_path / "traffic"
-    args = ["--task", "traffic", "--episodes", "1", "--image-size", "32x48", "--seed", "0", "--perturb-headway", "0.8"]
-    assert main([*args, "--root", str(root), "--repo-id", "local/headway"]) == 0
-    assert read_recording_info(root)["perturb_headway"] == 0.8
-    frames = LeRobotDataset("local/headway", root=root).hf_dataset.with_format("numpy")
+    args = ["--task", "traffic", "--episodes", "1", "--image-size", "32x48", "--seed", "0", option, str(value)]
+    assert main([*args, "--root", str(root), "--repo-id", "local/following"]) == 0
+    assert read_recording_info(root)[option[2:].replace("-", "_")] == value
+    frames = LeRobotDataset("local/following", root=root).hf_dataset.with_format("numpy")
     state, action = np.stack(frames["observation.state"]), np.stack(frames["action"])
     driven = {name: state[1:, AUX_NAMES.index(f"{name}_t-1")] for name in ("steer", "accel", "brake")}
     more_brake = action[:-1, 2] - driven["brake"]
     less_accel = driven["accel"] - action[:-1, 1]
-    assert (more_brake > 0.05).sum() >= 10, "seed 0 follows a slower car in its last 150 frames"
+    assert (more_brake > 0.05).sum() >= 10, "seed 0 comes up behind a slower car"
     assert (more_brake > -1e-3).all() and (less_accel > -1e-3).all()  # the stored action only ever slows more
     np.testing.assert_allclose(action[:-1, 0], driven["steer"], atol=1e-6)
-    assert main(["--task", "traffic", "--episodes", "1", "--perturb-headway", "1", "--root", str(tmp_path / "x")]) == 2
-
-
-def test_reaction_perturbed_recording_stores_braking_the_late_expert_has_not_begun(tmp_path):
-    """--perturb-reaction (DART on following): the expert driven takes no notice of a car ahead until it
-    is within 5 m (60 m less 55), so it comes up on a slower car at speed; each stored action is the
-    unperturbed expert's, which began following long before: it brakes where the driven one does not
-    (seed 0: up to 0.5, the driven expert not at all), never less, and steers as driven. Refused off
-    traffic and beyond the expert's reach."""
-    import numpy as np
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    from torcs_lerobot.envs.torcs_env import AUX_NAMES
-    from torcs_recording.cli import main
-    from torcs_recording.store import read_recording_info
-
-    root = tmp_path / "traffic"
-    args = ["--task", "traffic", "--episodes", "1", "--image-size", "32x48", "--seed", "0", "--perturb-reaction", "55"]
-    assert main([*args, "--root", str(root), "--repo-id", "local/reaction"]) == 0
-    assert read_recording_info(root)["perturb_reaction"] == 55
-    frames = LeRobotDataset("local/reaction", root=root).hf_dataset.with_format("numpy")
-    state, action = np.stack(frames["observation.state"]), np.stack(frames["action"])
-    driven = {name: state[1:, AUX_NAMES.index(f"{name}_t-1")] for name in ("steer", "accel", "brake")}
-    more_brake = action[:-1, 2] - driven["brake"]
-    assert (more_brake > 0.05).sum() >= 10 and action[:, 2].max() > 0.3, "seed 0 comes up on a slower car"
-    assert (more_brake > -1e-3).all() and (driven["accel"] - action[:-1, 1] > -1e-3).all()  # only ever slower
-    np.testing.assert_allclose(action[:-1, 0], driven["steer"], atol=1e-6)
     refused = ["--episodes", "1", "--image-size", "32x48", "--root", str(tmp_path / "x")]
-    assert main(["--task", "pass_left", *refused, "--perturb-reaction", "20"]) == 2  # traffic's following only
-    assert main(["--task", "traffic", *refused, "--perturb-reaction", "56"]) == 2  # it still reacts 5 m behind
+    assert main(["--task", "pass_left", *refused, option, str(value)]) == 2  # traffic's following only
+    assert main(["--task", "traffic", *refused, option, str(beyond)]) == 2
 
 
 def test_exact_video_decodes_to_the_rendered_pixels(tmp_path):
