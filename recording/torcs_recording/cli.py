@@ -83,9 +83,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--perturb-reaction",
         type=float,
         metavar="M",
-        help="traffic: drive the scripted expert reacting to a car ahead in its path M m later than its 60 m "
-        "(nose to tail, every episode), storing what it would do from there (DART on following: "
-        "demonstrations of braking hard behind a slower car come up on fast; default 0)",
+        help="traffic: drive the scripted expert reacting to a car ahead in its path only once it is M m nearer "
+        "than its 60 m reach (nose to tail, every episode), storing what it would do from there (DART on "
+        "following: demonstrations of braking hard behind a slower car come up on fast; default 0)",
     )
     parser.add_argument(
         "--video",

@@ -89,10 +89,9 @@ class EpisodeRecorder:
     def __post_init__(self) -> None:
         if self.decisions_perturbed and (self.task != "traffic" or self.expert != "scripted"):
             raise ValueError(
-                f"--perturb-lane, --perturb-headway and --perturb-reaction perturb the scripted expert's traffic "
-                f"decisions, not the "
-                f"{self.expert} expert's on {self.task}: record with --task traffic --expert scripted, or leave "
-                "them out"
+                "--perturb-lane, --perturb-headway and --perturb-reaction perturb the scripted expert's traffic "
+                f"decisions, not the {self.expert} expert's on {self.task}: record with --task traffic --expert "
+                "scripted, or leave them out"
             )
         try:
             steps = control_steps_per_frame(self.fps)
