@@ -132,22 +132,15 @@ def resolve(args: argparse.Namespace) -> argparse.Namespace:
 
     # What the perturbations may take off the expert's own lookahead, headway and reach: it still decides
     # 5 m before a slower car, keeps 0.1 s and reacts 5 m behind one.
-    lane_max, headway_max, reaction_max = TRAFFIC_LOOKAHEAD - 5.0, FOLLOW_HEADWAY - 0.1, FOLLOW_REACH - 5.0
-    if args.perturb_lane is not None and not 0.0 <= args.perturb_lane <= lane_max:
-        raise RecordError(
-            f"bad --perturb-lane {args.perturb_lane}: give metres in [0, {lane_max:g}] (the expert decides at "
-            f"{TRAFFIC_LOOKAHEAD:g})"
-        )
-    if args.perturb_headway is not None and not 0.0 <= args.perturb_headway <= headway_max:
-        raise RecordError(
-            f"bad --perturb-headway {args.perturb_headway}: give seconds in [0, {headway_max:g}] (of a "
-            f"{FOLLOW_HEADWAY:g} s headway)"
-        )
-    if args.perturb_reaction is not None and not 0.0 <= args.perturb_reaction <= reaction_max:
-        raise RecordError(
-            f"bad --perturb-reaction {args.perturb_reaction}: give metres in [0, {reaction_max:g}] (the expert "
-            f"reacts {FOLLOW_REACH:g} m behind a car ahead)"
-        )
+    decision_bounds = {
+        "perturb_lane": (TRAFFIC_LOOKAHEAD - 5.0, "metres", f"the expert decides at {TRAFFIC_LOOKAHEAD:g}"),
+        "perturb_headway": (FOLLOW_HEADWAY - 0.1, "seconds", f"of a {FOLLOW_HEADWAY:g} s headway"),
+        "perturb_reaction": (FOLLOW_REACH - 5.0, "metres", f"the expert reacts {FOLLOW_REACH:g} m behind a car ahead"),
+    }
+    for key, (most, unit, why) in decision_bounds.items():
+        value = getattr(args, key)
+        if value is not None and not 0.0 <= value <= most:
+            raise RecordError(f"bad {RESUME_SETTINGS[key]} {value}: give {unit} in [0, {most:g}] ({why})")
 
     from torcs_lerobot.driving import control_steps_per_frame
     from torcs_lerobot.envs.backends import BACKENDS
